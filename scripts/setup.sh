@@ -8,6 +8,7 @@ packages=(
   glslang-dev glslang-tools spirv-tools libspirv-cross-c-shared-dev
   libglfw3-dev libtinygltf-dev nlohmann-json3-dev libopenexr-dev libopenimageio-dev
   libglm-dev libgtest-dev libgmock-dev libcli11-dev
+  libimgui-dev xvfb xauth
 )
 
 missing=()

@@ -18,11 +18,13 @@ add_executable(guidegraph_tests
   sampling_test.cpp
   error_measure_test.cpp
   flip_reference_test.cpp
+  svgf_test.cpp
   scene/bvh_tests.cpp
   scene/error_tests.cpp
   scene/generated_scene_tests.cpp
   scene/real_scene_tests.cpp
   scene/test_util.cpp
+  embed_test.cpp
 )
 target_link_libraries(guidegraph_tests PRIVATE guidegraph guidegraph_passes guidegraph_cli_lib GTest::gmock GTest::gtest_main)
 target_include_directories(guidegraph_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
@@ -30,9 +32,23 @@ target_compile_definitions(guidegraph_tests PRIVATE
   GUIDEGRAPH_TEST_PLUGIN_DIR="${GUIDEGRAPH_PLUGIN_OUTPUT_DIR}"
   GUIDEGRAPH_TEST_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   GUIDEGRAPH_TEST_SCENES_DIR="${PROJECT_SOURCE_DIR}/samples/scenes"
-  GUIDEGRAPH_TEST_CLI="$<TARGET_FILE:guidegraph_cli>")
+  GUIDEGRAPH_TEST_CLI="$<TARGET_FILE:guidegraph_cli>"
+  GUIDEGRAPH_TEST_BINARY_DIR="${PROJECT_BINARY_DIR}"
+  GUIDEGRAPH_TEST_CMAKE="${CMAKE_COMMAND}")
 get_property(_passes GLOBAL PROPERTY GUIDEGRAPH_PASSES)
 add_dependencies(guidegraph_tests guidegraph_cli ${_passes})
+# The viewer's tests need a display: discovered, they skip; ctest runs them under xvfb-run.
+if(TARGET guidegraph_viewer_lib)
+  target_sources(guidegraph_tests PRIVATE viewer_test.cpp)
+  target_link_libraries(guidegraph_tests PRIVATE guidegraph_viewer_lib)
+  find_program(GUIDEGRAPH_XVFB_RUN xvfb-run)
+  if(GUIDEGRAPH_XVFB_RUN)
+    add_test(NAME viewer_under_xvfb
+      COMMAND ${GUIDEGRAPH_XVFB_RUN} -a -s "-screen 0 1024x768x24"
+              $<TARGET_FILE:guidegraph_tests> --gtest_filter=ViewerTest.*)
+    set_tests_properties(viewer_under_xvfb PROPERTIES ENVIRONMENT "GUIDEGRAPH_DEVICE=lavapipe")
+  endif()
+endif()
 # Every test runs with validation on: a fresh cache folder per run keeps results independent of
 # earlier runs' SPIR-V.
 gtest_discover_tests(guidegraph_tests

@@ -38,7 +38,7 @@ TEST_F(GraphErrors, UnknownTopLevelField) {
   EXPECT_THAT(
       compileError(R"({"passes": {"a": {"type": "Const"}}, "outputs": ["a.out"], "egdes": []})"),
       HasSubstr("test.json: egdes: unknown field (expected one of name, description, passes, "
-                "edges, history, outputs)"));
+                "imports, edges, history, outputs)"));
 }
 
 TEST_F(GraphErrors, UnknownPassType) {

@@ -64,7 +64,91 @@ VkBool32 VKAPI_CALL Device::debugCallback(VkDebugUtilsMessageSeverityFlagBitsEXT
   return VK_FALSE;
 }
 
-Device::Device(const DeviceOptions& options) : validation_(options.validation) {
+DeviceFeatures::DeviceFeatures(VkPhysicalDevice physicalDevice) {
+  VkPhysicalDeviceFeatures supported{};
+  vkGetPhysicalDeviceFeatures(physicalDevice, &supported);
+  VkPhysicalDeviceVulkan13Features supported13{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
+  VkPhysicalDeviceVulkan12Features supported12{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
+  supported12.pNext = &supported13;
+  VkPhysicalDeviceFeatures2 supported2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  supported2.pNext = &supported12;
+  vkGetPhysicalDeviceFeatures2(physicalDevice, &supported2);
+  if (!supported13.synchronization2 || !supported13.dynamicRendering) {
+    missing_ = "synchronization2 or dynamicRendering";
+  }
+  // Only what the passes use, and only where supported, so stock drivers all work.
+  features2.features.shaderFloat64 = supported.shaderFloat64;
+  features2.features.shaderInt64 = supported.shaderInt64;
+  features2.features.fragmentStoresAndAtomics = supported.fragmentStoresAndAtomics;
+  features2.features.shaderStorageImageExtendedFormats =
+      supported.shaderStorageImageExtendedFormats;
+  vulkan12.scalarBlockLayout = supported12.scalarBlockLayout;
+  vulkan12.hostQueryReset = supported12.hostQueryReset;
+  vulkan12.bufferDeviceAddress = supported12.bufferDeviceAddress;
+  vulkan13.synchronization2 = VK_TRUE;
+  vulkan13.dynamicRendering = VK_TRUE;
+  chain();
+}
+
+DeviceFeatures& DeviceFeatures::operator=(const DeviceFeatures& other) {
+  features2 = other.features2;
+  vulkan12 = other.vulkan12;
+  vulkan13 = other.vulkan13;
+  missing_ = other.missing_;
+  chain();
+  return *this;
+}
+
+VkPhysicalDeviceFeatures2* DeviceFeatures::chain() {
+  features2.pNext = &vulkan12;
+  vulkan12.pNext = &vulkan13;
+  vulkan13.pNext = nullptr;
+  return &features2;
+}
+
+void Device::createMessenger() {
+  VkDebugUtilsMessengerCreateInfoEXT messengerInfo{
+      VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
+  messengerInfo.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
+                                  VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
+  messengerInfo.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
+                              VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
+                              VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
+  messengerInfo.pfnUserCallback = &Device::debugCallback;
+  messengerInfo.pUserData = this;
+  auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
+      vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
+  if (!create) {
+    throw Error(
+        "validation requested but the instance lacks VK_EXT_debug_utils (a host that creates "
+        "the instance must enable it, and VK_LAYER_KHRONOS_validation)");
+  }
+  vkCheck(create(instance_, &messengerInfo, nullptr, &messenger_), "debug messenger");
+}
+
+void Device::queryPhysicalDevice() {
+  vkGetPhysicalDeviceProperties(physicalDevice_, &properties_);
+  vkGetPhysicalDeviceMemoryProperties(physicalDevice_, &memoryProperties_);
+  if (VK_API_VERSION_MINOR(properties_.apiVersion) < 3 &&
+      VK_API_VERSION_MAJOR(properties_.apiVersion) == 1) {
+    throw Error("device " + name() + " supports Vulkan " +
+                std::to_string(VK_API_VERSION_MAJOR(properties_.apiVersion)) + "." +
+                std::to_string(VK_API_VERSION_MINOR(properties_.apiVersion)) +
+                ", guidegraph needs 1.3");
+  }
+}
+
+void Device::createCommandPool() {
+  VkCommandPoolCreateInfo poolInfo{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
+  poolInfo.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+  poolInfo.queueFamilyIndex = queueFamily_;
+  vkCheck(vkCreateCommandPool(device_, &poolInfo, nullptr, &commandPool_), "vkCreateCommandPool");
+}
+
+Device::Device(const DeviceOptions& options)
+    : validation_(options.validation), framesInFlight_(std::max(1u, options.framesInFlight)) {
   std::vector<const char*> layers;
   std::vector<const char*> extensions;
   if (validation_) {
@@ -107,11 +191,7 @@ Device::Device(const DeviceOptions& options) : validation_(options.validation) {
   if (validation_) instanceInfo.pNext = &messengerInfo;
   vkCheck(vkCreateInstance(&instanceInfo, nullptr, &instance_), "vkCreateInstance");
 
-  if (validation_) {
-    auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
-        vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
-    if (create) vkCheck(create(instance_, &messengerInfo, nullptr, &messenger_), "debug messenger");
-  }
+  if (validation_) createMessenger();
 
   std::string selection = options.selection;
   if (selection.empty()) {
@@ -119,16 +199,7 @@ Device::Device(const DeviceOptions& options) : validation_(options.validation) {
     selection = env ? env : "auto";
   }
   pickPhysicalDevice(selection);
-
-  vkGetPhysicalDeviceProperties(physicalDevice_, &properties_);
-  vkGetPhysicalDeviceMemoryProperties(physicalDevice_, &memoryProperties_);
-  if (VK_API_VERSION_MINOR(properties_.apiVersion) < 3 &&
-      VK_API_VERSION_MAJOR(properties_.apiVersion) == 1) {
-    throw Error("device " + name() + " supports Vulkan " +
-                std::to_string(VK_API_VERSION_MAJOR(properties_.apiVersion)) + "." +
-                std::to_string(VK_API_VERSION_MINOR(properties_.apiVersion)) +
-                ", guidegraph needs 1.3");
-  }
+  queryPhysicalDevice();
 
   uint32_t familyCount = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(physicalDevice_, &familyCount, nullptr);
@@ -148,37 +219,12 @@ Device::Device(const DeviceOptions& options) : validation_(options.validation) {
   }
   if (!found) throw Error("device " + name() + " has no queue with graphics and compute");
 
-  VkPhysicalDeviceFeatures supported{};
-  vkGetPhysicalDeviceFeatures(physicalDevice_, &supported);
-  VkPhysicalDeviceVulkan13Features supported13{
-      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
-  VkPhysicalDeviceVulkan12Features supported12{
-      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
-  supported12.pNext = &supported13;
-  VkPhysicalDeviceFeatures2 supported2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
-  supported2.pNext = &supported12;
-  vkGetPhysicalDeviceFeatures2(physicalDevice_, &supported2);
-  if (!supported13.synchronization2 || !supported13.dynamicRendering) {
-    throw Error("device " + name() + " lacks synchronization2 or dynamicRendering");
+  DeviceFeatures features(physicalDevice_);
+  if (!features.missing().empty()) {
+    throw Error("device " + name() + " lacks " + features.missing());
   }
-
-  // Only what the passes use, and only where supported, so stock drivers all work.
-  VkPhysicalDeviceFeatures2 enabled{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
-  enabled.features.shaderFloat64 = supported.shaderFloat64;
-  enabled.features.shaderInt64 = supported.shaderInt64;
-  enabled.features.fragmentStoresAndAtomics = supported.fragmentStoresAndAtomics;
-  enabled.features.shaderStorageImageExtendedFormats = supported.shaderStorageImageExtendedFormats;
-  float64_ = supported.shaderFloat64;
-  VkPhysicalDeviceVulkan12Features enabled12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
-  enabled12.scalarBlockLayout = supported12.scalarBlockLayout;
-  enabled12.hostQueryReset = supported12.hostQueryReset;
-  enabled12.bufferDeviceAddress = supported12.bufferDeviceAddress;
-  bufferDeviceAddress_ = supported12.bufferDeviceAddress;
-  VkPhysicalDeviceVulkan13Features enabled13{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
-  enabled13.synchronization2 = VK_TRUE;
-  enabled13.dynamicRendering = VK_TRUE;
-  enabled.pNext = &enabled12;
-  enabled12.pNext = &enabled13;
+  float64_ = features.features2.features.shaderFloat64;
+  bufferDeviceAddress_ = features.vulkan12.bufferDeviceAddress;
 
   float priority = 1.0f;
   VkDeviceQueueCreateInfo queueInfo{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
@@ -186,16 +232,78 @@ Device::Device(const DeviceOptions& options) : validation_(options.validation) {
   queueInfo.queueCount = 1;
   queueInfo.pQueuePriorities = &priority;
   VkDeviceCreateInfo deviceInfo{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
-  deviceInfo.pNext = &enabled;
+  deviceInfo.pNext = features.chain();
   deviceInfo.queueCreateInfoCount = 1;
   deviceInfo.pQueueCreateInfos = &queueInfo;
   vkCheck(vkCreateDevice(physicalDevice_, &deviceInfo, nullptr, &device_), "vkCreateDevice");
   vkGetDeviceQueue(device_, queueFamily_, 0, &queue_);
+  createCommandPool();
+}
 
-  VkCommandPoolCreateInfo poolInfo{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-  poolInfo.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-  poolInfo.queueFamilyIndex = queueFamily_;
-  vkCheck(vkCreateCommandPool(device_, &poolInfo, nullptr, &commandPool_), "vkCreateCommandPool");
+Device::Device(const ExternalDevice& external, const DeviceOptions& options)
+    : validation_(options.validation),
+      ownsHandles_(false),
+      framesInFlight_(std::max(1u, options.framesInFlight)) {
+  if (!external.instance || !external.physicalDevice || !external.device || !external.queue) {
+    throw Error("ExternalDevice: instance, physicalDevice, device and queue must all be set (got " +
+                std::string(external.instance ? "" : "no instance ") +
+                (external.physicalDevice ? "" : "no physicalDevice ") +
+                (external.device ? "" : "no device ") + (external.queue ? "" : "no queue") + ")");
+  }
+  instance_ = external.instance;
+  physicalDevice_ = external.physicalDevice;
+  device_ = external.device;
+  queue_ = external.queue;
+  queueFamily_ = external.queueFamily;
+  queryPhysicalDevice();
+
+  uint32_t familyCount = 0;
+  vkGetPhysicalDeviceQueueFamilyProperties(physicalDevice_, &familyCount, nullptr);
+  std::vector<VkQueueFamilyProperties> families(familyCount);
+  vkGetPhysicalDeviceQueueFamilyProperties(physicalDevice_, &familyCount, families.data());
+  VkQueueFlags need = VK_QUEUE_GRAPHICS_BIT | VK_QUEUE_COMPUTE_BIT;
+  if (queueFamily_ >= familyCount || (families[queueFamily_].queueFlags & need) != need) {
+    throw Error("ExternalDevice: queue family " + std::to_string(queueFamily_) + " of " + name() +
+                (queueFamily_ >= familyCount ? " does not exist"
+                                             : " lacks graphics and compute, which guidegraph "
+                                               "needs on one queue"));
+  }
+  if (families[queueFamily_].timestampValidBits > 0) {
+    timestampPeriodNs_ = properties_.limits.timestampPeriod;
+  }
+
+  // Read what the host enabled from its vkCreateDevice chain.
+  bool sync2 = false, dynamicRendering = false;
+  for (auto* s = static_cast<const VkBaseInStructure*>(external.enabledFeatures); s; s = s->pNext) {
+    if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2) {
+      float64_ = reinterpret_cast<const VkPhysicalDeviceFeatures2*>(s)->features.shaderFloat64;
+    } else if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES) {
+      bufferDeviceAddress_ =
+          reinterpret_cast<const VkPhysicalDeviceVulkan12Features*>(s)->bufferDeviceAddress;
+    } else if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES) {
+      auto* f = reinterpret_cast<const VkPhysicalDeviceVulkan13Features*>(s);
+      sync2 = f->synchronization2;
+      dynamicRendering = f->dynamicRendering;
+    } else if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SYNCHRONIZATION_2_FEATURES) {
+      sync2 =
+          sync2 ||
+          reinterpret_cast<const VkPhysicalDeviceSynchronization2Features*>(s)->synchronization2;
+    } else if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DYNAMIC_RENDERING_FEATURES) {
+      dynamicRendering =
+          dynamicRendering ||
+          reinterpret_cast<const VkPhysicalDeviceDynamicRenderingFeatures*>(s)->dynamicRendering;
+    }
+  }
+  if (external.enabledFeatures && (!sync2 || !dynamicRendering)) {
+    throw Error("ExternalDevice: the device was created without " +
+                std::string(!sync2 ? "synchronization2" : "") +
+                (!sync2 && !dynamicRendering ? " and " : "") +
+                (!dynamicRendering ? "dynamicRendering" : "") +
+                ", which guidegraph needs (enable DeviceFeatures(physicalDevice).chain() in "
+                "VkDeviceCreateInfo::pNext)");
+  }
+  if (validation_) createMessenger();
+  createCommandPool();
 }
 
 void Device::pickPhysicalDevice(const std::string& selection) {
@@ -249,14 +357,14 @@ Device::~Device() {
   if (device_) {
     vkDeviceWaitIdle(device_);
     if (commandPool_) vkDestroyCommandPool(device_, commandPool_, nullptr);
-    vkDestroyDevice(device_, nullptr);
+    if (ownsHandles_) vkDestroyDevice(device_, nullptr);
   }
   if (messenger_) {
     auto destroy = reinterpret_cast<PFN_vkDestroyDebugUtilsMessengerEXT>(
         vkGetInstanceProcAddr(instance_, "vkDestroyDebugUtilsMessengerEXT"));
     if (destroy) destroy(instance_, messenger_, nullptr);
   }
-  if (instance_) vkDestroyInstance(instance_, nullptr);
+  if (instance_ && ownsHandles_) vkDestroyInstance(instance_, nullptr);
 }
 
 uint32_t Device::findMemoryType(uint32_t typeBits, VkMemoryPropertyFlags flags) const {

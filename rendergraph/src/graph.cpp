@@ -44,6 +44,10 @@ struct Resource {
   Buffer buffer;
   VkDeviceMemory bufferMemory = VK_NULL_HANDLE;
   uint32_t width = 0, height = 0;
+  // >= 0: backed by the host's resource bound to GraphDesc::imports[importIndex] (read by
+  // passes, or written by the producer's port); the graph neither allocates nor destroys it.
+  // With `history`, textures[1] is the graph's copy of the host's previous frame.
+  int importIndex = -1;
 };
 
 struct Node {
@@ -73,7 +77,24 @@ struct Graph::Impl {
     int lastUse = -1;
   };
   std::vector<Slot> slots;
-  VkQueryPool queries = VK_NULL_HANDLE;
+  // One timestamp pool per frame in flight; `pending`: written by a frame not yet read back.
+  std::vector<VkQueryPool> queryPools;
+  std::vector<bool> queryPending;
+  uint64_t recorded = 0;  // frames recorded since compile, picks the query pool
+  size_t lastQuerySlot = 0;
+  // Per import of the desc: the resource it backs (-1: unused by live passes), the usage its
+  // ports need, and what the host bound.
+  struct ImportState {
+    std::string name;
+    int resource = -1;
+    bool written = false;
+    VkImageUsageFlags requiredUsage = 0;
+    uint64_t requiredBytes = 0;
+    bool bound = false;
+    ExternalTexture texture;
+    ExternalBuffer buffer;
+  };
+  std::vector<ImportState> importStates;
   VkCommandBuffer cmd = VK_NULL_HANDLE;
   VkFence fence = VK_NULL_HANDLE;
   bool historyValid = false;
@@ -100,10 +121,15 @@ struct Graph::Impl {
   void createResources(const GraphDesc& desc);
   void allocate();
   void compilePasses();
+  void recordFrame(VkCommandBuffer cmd, uint64_t frame);
+  PortDesc importPort(const GraphDesc& desc, const std::string& name, const std::string& path);
+  // An import's history copy is always textures[1]: the host's image is the current value.
   Texture& current(Resource& r, uint64_t frame) {
-    return r.textures[r.history ? frame % 2 : 0].texture;
+    return r.textures[r.history && r.importIndex < 0 ? frame % 2 : 0].texture;
   }
-  Texture& previous(Resource& r, uint64_t frame) { return r.textures[(frame + 1) % 2].texture; }
+  Texture& previous(Resource& r, uint64_t frame) {
+    return r.textures[r.importIndex >= 0 ? 1 : (frame + 1) % 2].texture;
+  }
 };
 
 Graph::Impl::~Impl() {
@@ -112,11 +138,12 @@ Graph::Impl::~Impl() {
   nodes.clear();  // passes own pipelines that reference nothing below, but go first anyway
   for (Resource& r : resources) {
     for (PhysicalTexture& t : r.textures) {
+      if (r.importIndex >= 0 && &t == &r.textures[0]) continue;  // the host's
       if (t.texture.view) vkDestroyImageView(dev, t.texture.view, nullptr);
       if (t.texture.image) vkDestroyImage(dev, t.texture.image, nullptr);
       if (t.ownMemory) vkFreeMemory(dev, t.ownMemory, nullptr);
     }
-    if (r.buffer.buffer) vkDestroyBuffer(dev, r.buffer.buffer, nullptr);
+    if (r.buffer.buffer && r.importIndex < 0) vkDestroyBuffer(dev, r.buffer.buffer, nullptr);
     if (r.bufferMemory) vkFreeMemory(dev, r.bufferMemory, nullptr);
   }
   for (Slot& s : slots) {
@@ -124,7 +151,7 @@ Graph::Impl::~Impl() {
   }
   if (frameData.buffer) vkDestroyBuffer(dev, frameData.buffer, nullptr);
   if (frameDataMemory) vkFreeMemory(dev, frameDataMemory, nullptr);
-  if (queries) vkDestroyQueryPool(dev, queries, nullptr);
+  for (VkQueryPool pool : queryPools) vkDestroyQueryPool(dev, pool, nullptr);
   if (fence) vkDestroyFence(dev, fence, nullptr);
   if (cmd) vkFreeCommandBuffers(dev, device.commandPool(), 1, &cmd);
 }
@@ -207,14 +234,67 @@ bool sameSize(const PortDesc& a, const PortDesc& b) {
 
 }  // namespace
 
+PortDesc Graph::Impl::importPort(const GraphDesc& desc, const std::string& name,
+                                 const std::string& path) {
+  const GraphDesc::Import* i = desc.findImport(name);
+  if (!i) {
+    std::string known;
+    for (const auto& d : desc.imports) known += (known.empty() ? "" : ", ") + d.name;
+    fail(path, "no import named '" + name + "' (" +
+                   (known.empty() ? "the graph declares no imports" : "imports are: " + known) +
+                   ")");
+  }
+  PortDesc p;
+  p.name = name;
+  p.direction = PortDirection::Output;
+  p.kind = i->kind;
+  p.format = i->format;
+  p.scale = i->scale;
+  return p;
+}
+
 void Graph::Impl::validateEdges(const GraphDesc& desc) {
-  std::map<std::string, std::string> fedBy;  // "pass.input" -> path of the edge feeding it
+  std::map<std::string, std::string> fedBy;           // "pass.input" -> path of the edge feeding it
+  std::map<std::string, std::string> readImports;     // import -> first edge reading it
+  std::map<std::string, std::string> writtenImports;  // import -> the edge writing it
+  std::map<std::string, std::string> importWriters;   // "pass.output" -> import it writes
   auto check = [&](const GraphDesc::Edge& e, bool history) {
-    Node& from = node(e.fromPass, e.path + "[0]");
-    Node& to = node(e.toPass, e.path + "[1]");
-    const PortDesc& out = port(from, e.fromPort, PortDirection::Output, e.path + "[0]");
-    const PortDesc& in = port(to, e.toPort, PortDirection::Input, e.path + "[1]");
+    bool fromImport = e.fromPass == kImportsPass, toImport = e.toPass == kImportsPass;
+    if (fromImport && toImport) fail(e.path, "an edge cannot connect two imports");
+    if (history && toImport) {
+      fail(e.path, "a history edge cannot write an import; use an edge");
+    }
+    PortDesc fromImportPort, toImportPort;
+    if (fromImport) fromImportPort = importPort(desc, e.fromPort, e.path + "[0]");
+    if (toImport) toImportPort = importPort(desc, e.toPort, e.path + "[1]");
+    const PortDesc& out = fromImport ? fromImportPort
+                                     : port(node(e.fromPass, e.path + "[0]"), e.fromPort,
+                                            PortDirection::Output, e.path + "[0]");
+    const PortDesc& in = toImport ? toImportPort
+                                  : port(node(e.toPass, e.path + "[1]"), e.toPort,
+                                         PortDirection::Input, e.path + "[1]");
     std::string a = e.fromPass + "." + e.fromPort, b = e.toPass + "." + e.toPort;
+    if (fromImport) {
+      readImports.emplace(e.fromPort, e.path);
+      auto w = writtenImports.find(e.fromPort);
+      if (w != writtenImports.end())
+        fail(e.path, "'" + a + "' is written by " + w->second + "; read that pass output instead");
+    }
+    if (toImport) {
+      auto r = readImports.find(e.toPort);
+      if (r != readImports.end())
+        fail(e.path, "'" + b + "' is read by " + r->second +
+                         "; an import is either read by passes or written by one");
+      auto [it, inserted] = importWriters.emplace(a, b);
+      if (!inserted)
+        fail(e.path,
+             "'" + a + "' already writes '" + it->second + "' (an output writes one import)");
+      writtenImports.emplace(e.toPort, e.path);
+      if (in.kind == ResourceKind::Texture && in.format != out.format) {
+        fail(e.path, "format mismatch: '" + a + "' is " + std::string(formatName(out.format)) +
+                         " but import '" + e.toPort + "' is " + std::string(formatName(in.format)));
+      }
+    }
     if (out.kind != in.kind) {
       fail(e.path, "'" + a + "' is a " +
                        (out.kind == ResourceKind::Texture ? "texture" : "buffer") + " but '" + b +
@@ -246,6 +326,12 @@ void Graph::Impl::validateEdges(const GraphDesc& desc) {
   };
   for (const auto& e : desc.edges) check(e, false);
   for (const auto& e : desc.history) check(e, true);
+  for (const auto& e : desc.history) {
+    auto w = importWriters.find(e.fromPass + "." + e.fromPort);
+    if (w != importWriters.end())
+      fail(e.path, "'" + w->first + "' writes '" + w->second +
+                       "', so it cannot also be read through a history edge");
+  }
   for (const auto& o : desc.outputs) {
     Node& n = node(o.pass, o.path);
     const PortDesc* p = n.reflection.find(o.port);
@@ -269,6 +355,11 @@ void Graph::Impl::cull(const GraphDesc& desc) {
     return size_t(0);
   };
   for (const auto& o : desc.outputs) work.push_back(index(o.pass));
+  // A pass that writes into a host resource is needed like a marked output.
+  for (const auto& e : desc.edges) {
+    if (e.toPass == kImportsPass) work.push_back(index(e.fromPass));
+  }
+  if (work.empty()) fail("outputs", "the graph marks no outputs and writes no imports");
   while (!work.empty()) {
     size_t i = work.back();
     work.pop_back();
@@ -277,14 +368,17 @@ void Graph::Impl::cull(const GraphDesc& desc) {
     // A history edge makes its producer needed too: the consumer reads its last value.
     for (const auto* list : {&desc.edges, &desc.history}) {
       for (const auto& e : *list) {
-        if (e.toPass == nodes[i].desc.name) work.push_back(index(e.fromPass));
+        if (e.toPass != nodes[i].desc.name || e.fromPass == kImportsPass) continue;
+        const PortDesc* port = nodes[i].reflection.find(e.toPort);
+        if (port && port->ignored) continue;
+        work.push_back(index(e.fromPass));
       }
     }
   }
   for (Node& n : nodes) {
     if (!n.alive) continue;
     for (const PortDesc& p : n.reflection.ports()) {
-      if (p.direction != PortDirection::Input || p.optional) continue;
+      if (p.direction != PortDirection::Input || p.optional || p.ignored) continue;
       bool connected = false;
       for (const auto* list : {&desc.edges, &desc.history}) {
         for (const auto& e : *list)
@@ -305,6 +399,7 @@ void Graph::Impl::sort(const GraphDesc& desc) {
   std::vector<std::vector<std::pair<size_t, std::string>>> next(nodes.size());
   std::vector<int> indegree(nodes.size(), 0);
   for (const auto& e : desc.edges) {
+    if (e.fromPass == kImportsPass || e.toPass == kImportsPass) continue;
     size_t a = indexOf[e.fromPass], b = indexOf[e.toPass];
     if (!nodes[a].alive || !nodes[b].alive) continue;
     next[a].push_back({b, e.path});
@@ -358,7 +453,12 @@ void Graph::Impl::sort(const GraphDesc& desc) {
 void Graph::Impl::createResources(const GraphDesc& desc) {
   std::set<std::string> marked, historySources;
   for (const auto& o : desc.outputs) marked.insert(o.pass + "." + o.port);
-  for (const auto& e : desc.history) historySources.insert(e.fromPass + "." + e.fromPort);
+  for (const auto& e : desc.history) {
+    // Only a consumer that runs needs the previous frame's copy.
+    for (const Node& n : nodes) {
+      if (n.desc.name == e.toPass && n.alive) historySources.insert(e.fromPass + "." + e.fromPort);
+    }
+  }
 
   for (size_t idx : order) {
     Node& n = nodes[idx];
@@ -385,25 +485,97 @@ void Graph::Impl::createResources(const GraphDesc& desc) {
       resources.push_back(std::move(r));
     }
   }
+  // Imports read by passes: resources the host provides, in use from the frame's start.
+  importStates.assign(desc.imports.size(), {});
+  for (size_t i = 0; i < desc.imports.size(); ++i) importStates[i].name = desc.imports[i].name;
+  auto usageOf = [](const PortDesc& p) -> VkImageUsageFlags {
+    switch (p.use) {
+      case TextureUse::Storage:
+        return VK_IMAGE_USAGE_STORAGE_BIT;
+      case TextureUse::Sampled:
+        return VK_IMAGE_USAGE_SAMPLED_BIT;
+      case TextureUse::ColorAttachment:
+        return VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
+      case TextureUse::DepthAttachment:
+        return VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT;
+    }
+    return 0;
+  };
+  for (const auto* list : {&desc.edges, &desc.history}) {
+    for (const auto& e : *list) {
+      if (e.fromPass != kImportsPass) continue;
+      Node& to = *std::find_if(nodes.begin(), nodes.end(),
+                               [&](const Node& x) { return x.desc.name == e.toPass; });
+      const PortDesc* in = to.reflection.find(e.toPort);
+      if (!to.alive || in->ignored) continue;
+      size_t i = size_t(desc.findImport(e.fromPort) - desc.imports.data());
+      ImportState& state = importStates[i];
+      if (state.resource < 0) {
+        Resource r;
+        r.key = std::string(kImportsPass) + "." + e.fromPort;
+        r.desc = importPort(desc, e.fromPort, e.path);
+        r.producer = nodes.size();
+        r.firstUse = r.lastUse = 0;
+        r.importIndex = int(i);
+        r.width = std::max(1u, uint32_t(std::lround(options.width * r.desc.scale)));
+        r.height = std::max(1u, uint32_t(std::lround(options.height * r.desc.scale)));
+        state.resource = int(resources.size());
+        resourceByKey[r.key] = resources.size();
+        resources.push_back(std::move(r));
+      }
+      Resource& r = resources[size_t(state.resource)];
+      if (list == &desc.history) r.history = true;
+      if (in->kind == ResourceKind::Texture) {
+        state.requiredUsage |= usageOf(*in);
+        if (r.history) state.requiredUsage |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+      }
+      state.requiredBytes = std::max(
+          state.requiredBytes, in->bytesPerPixel * options.width * options.height + in->fixedBytes);
+    }
+  }
+  // Imports written by a pass output: that output's resource is the host's.
+  for (const auto& e : desc.edges) {
+    if (e.toPass != kImportsPass) continue;
+    size_t i = size_t(desc.findImport(e.toPort) - desc.imports.data());
+    ImportState& state = importStates[i];
+    size_t index = resourceByKey.at(e.fromPass + "." + e.fromPort);
+    Resource& r = resources[index];
+    r.importIndex = int(i);
+    r.transient = false;
+    state.resource = int(index);
+    state.written = true;
+    if (r.desc.kind == ResourceKind::Texture) state.requiredUsage |= usageOf(r.desc);
+    state.requiredBytes = r.desc.bytesPerPixel * options.width * options.height + r.desc.fixedBytes;
+    resourceByKey[std::string(kImportsPass) + "." + e.toPort] = index;
+  }
+
   auto bind = [&](const GraphDesc::Edge& e, bool previousFrame) {
+    if (e.toPass == kImportsPass) return;
     Node& to = nodes[size_t(std::find_if(nodes.begin(), nodes.end(),
                                          [&](const Node& x) { return x.desc.name == e.toPass; }) -
                             nodes.begin())];
     if (!to.alive) return;
-    size_t r = resourceByKey.at(e.fromPass + "." + e.fromPort);
+    auto found = resourceByKey.find(e.fromPass + "." + e.fromPort);
+    if (found == resourceByKey.end()) return;  // an ignored input whose producer was culled
+    size_t r = found->second;
     to.inputs[e.toPort] = {r, previousFrame};
     if (!previousFrame) resources[r].lastUse = std::max(resources[r].lastUse, to.order);
   };
   for (const auto& e : desc.edges) bind(e, false);
   for (const auto& e : desc.history) bind(e, true);
   for (Resource& r : resources) {
-    if (r.marked) r.lastUse = int(order.size());  // read back after the frame
+    // Read back after the frame, or handed to the host.
+    if (r.marked || r.importIndex >= 0) r.lastUse = int(order.size());
   }
 }
 
 void Graph::Impl::allocate() {
   VkDevice dev = device.handle();
   for (Resource& r : resources) {
+    if (r.desc.kind == ResourceKind::Buffer && r.importIndex >= 0) {
+      r.buffer.name = r.key;  // the host's, bound at each recorded frame
+      continue;
+    }
     if (r.desc.kind == ResourceKind::Buffer) {
       uint64_t bytes = r.desc.bytesPerPixel * options.width * options.height + r.desc.fixedBytes;
       r.buffer.name = r.key;
@@ -421,6 +593,16 @@ void Graph::Impl::allocate() {
       memory.bytesWithAliasing += req.size;
       continue;
     }
+    if (r.importIndex >= 0) {
+      // The host's image is filled in from its binding at each recorded frame.
+      r.textures.resize(1);
+      r.textures[0].texture.name = r.key;
+      r.textures[0].texture.format = r.desc.format;
+      r.textures[0].texture.width = r.width;
+      r.textures[0].texture.height = r.height;
+      if (!r.history) continue;
+      // Else the graph's copy of the previous frame follows as textures[1].
+    }
     VkFormat vkFormat = toVkFormat(r.desc.format);
     VkFormatProperties props;
     vkGetPhysicalDeviceFormatProperties(device.physicalDevice(), vkFormat, &props);
@@ -435,7 +617,7 @@ void Graph::Impl::allocate() {
     }
     size_t copies = r.history ? 2 : 1;
     r.textures.resize(copies);
-    for (size_t c = 0; c < copies; ++c) {
+    for (size_t c = r.importIndex >= 0 ? 1 : 0; c < copies; ++c) {
       PhysicalTexture& t = r.textures[c];
       t.texture.name = r.key + (r.history ? (c ? "#1" : "#0") : "");
       t.texture.format = r.desc.format;
@@ -494,6 +676,7 @@ void Graph::Impl::allocate() {
 
   for (Resource& r : resources) {
     for (PhysicalTexture& t : r.textures) {
+      if (!t.texture.image) continue;  // an import's host image
       if (r.aliasSlot >= 0) {
         vkCheck(vkBindImageMemory(dev, t.texture.image, slots[size_t(r.aliasSlot)].memory, 0),
                 "vkBindImageMemory (aliased)");
@@ -537,7 +720,11 @@ void Graph::Impl::compilePasses() {
     VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
     info.queryType = VK_QUERY_TYPE_TIMESTAMP;
     info.queryCount = uint32_t(order.size() * 2);
-    vkCheck(vkCreateQueryPool(device.handle(), &info, nullptr, &queries), "vkCreateQueryPool");
+    queryPools.resize(device.framesInFlight());
+    queryPending.assign(queryPools.size(), false);
+    for (VkQueryPool& pool : queryPools) {
+      vkCheck(vkCreateQueryPool(device.handle(), &info, nullptr, &pool), "vkCreateQueryPool");
+    }
   }
   VkBufferCreateInfo frameInfo{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
   frameInfo.size = sizeof(FrameData);
@@ -564,6 +751,11 @@ void Graph::Impl::compilePasses() {
 Graph::Graph(Device& device, PassRegistry& registry, ShaderLibrary& shaders, GraphDesc desc,
              const GraphOptions& options)
     : impl_(std::make_unique<Impl>(device, registry, shaders, options)), desc_(std::move(desc)) {
+  build();
+}
+
+void Graph::build() {
+  const GraphOptions& options = impl_->options;
   impl_->file = desc_.file.empty() ? "<graph>" : desc_.file;
   if (options.width == 0 || options.height == 0) throw Error("graph size must be at least 1x1");
   impl_->build(desc_);
@@ -602,16 +794,81 @@ void Graph::reset() {
   for (Node& n : impl_->nodes) n.pass->reset();
 }
 
-void Graph::execute() {
-  Impl& g = *impl_;
-  VkDevice dev = g.device.handle();
-  g.device.beginFrame();
-  vkResetCommandBuffer(g.cmd, 0);
-  VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
-  begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
-  vkCheck(vkBeginCommandBuffer(g.cmd, &begin), "vkBeginCommandBuffer");
-  if (g.queries) vkCmdResetQueryPool(g.cmd, g.queries, 0, uint32_t(g.order.size() * 2));
+namespace {
 
+// A barrier from wherever the graph left a host resource to the state the host asked for. It
+// is recorded even between reads, so the host's next write also waits for the graph's reads.
+void exitBarrier(VkCommandBuffer cmd, Texture* texture, Buffer* buffer, const ResourceState& exit) {
+  ResourceState& prev = texture ? texture->state : buffer->state;
+  VkDependencyInfo dependency{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};
+  VkImageMemoryBarrier2 image{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER_2};
+  VkBufferMemoryBarrier2 buf{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER_2};
+  constexpr VkAccessFlags2 kWrites =
+      VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT | VK_ACCESS_2_TRANSFER_WRITE_BIT |
+      VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT |
+      VK_ACCESS_2_HOST_WRITE_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT;
+  VkPipelineStageFlags2 srcStage = prev.stage ? prev.stage : VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT;
+  if (texture) {
+    image.srcStageMask = srcStage;
+    image.srcAccessMask = prev.access & kWrites;
+    image.dstStageMask = exit.stage;
+    image.dstAccessMask = exit.access;
+    image.oldLayout = prev.layout;
+    image.newLayout = exit.layout;
+    image.srcQueueFamilyIndex = image.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    image.image = texture->image;
+    image.subresourceRange = {texture->aspect(), 0, 1, 0, 1};
+    dependency.imageMemoryBarrierCount = 1;
+    dependency.pImageMemoryBarriers = &image;
+  } else {
+    buf.srcStageMask = srcStage;
+    buf.srcAccessMask = prev.access & kWrites;
+    buf.dstStageMask = exit.stage;
+    buf.dstAccessMask = exit.access;
+    buf.srcQueueFamilyIndex = buf.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+    buf.buffer = buffer->buffer;
+    buf.size = VK_WHOLE_SIZE;
+    dependency.bufferMemoryBarrierCount = 1;
+    dependency.pBufferMemoryBarriers = &buf;
+  }
+  vkCmdPipelineBarrier2(cmd, &dependency);
+  prev = exit;
+}
+
+}  // namespace
+
+void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame) {
+  Impl& g = *this;
+  // Host resources: take this frame's bindings and start from the state the host left them in.
+  for (size_t i = 0; i < g.importStates.size(); ++i) {
+    ImportState& state = g.importStates[i];
+    if (state.resource < 0) continue;
+    if (!state.bound) {
+      throw Error(g.file + ": import '" + state.name +
+                  "' is not bound (call Graph::bindImport before record or execute)");
+    }
+    Resource& r = g.resources[size_t(state.resource)];
+    if (r.desc.kind == ResourceKind::Texture) {
+      Texture& t = r.textures[0].texture;
+      t.image = state.texture.image;
+      t.view = state.texture.view;
+      t.usage = state.texture.usage;
+      t.state = state.texture.entry;
+    } else {
+      r.buffer.buffer = state.buffer.buffer;
+      r.buffer.size = state.buffer.size;
+      r.buffer.state = state.buffer.entry;
+    }
+  }
+  g.device.beginFrame();
+  VkQueryPool queries = VK_NULL_HANDLE;
+  if (!g.queryPools.empty()) {
+    g.lastQuerySlot = size_t(g.recorded % g.queryPools.size());
+    queries = g.queryPools[g.lastQuerySlot];
+    vkCmdResetQueryPool(cmd, queries, 0, uint32_t(g.order.size() * 2));
+    g.queryPending[g.lastQuerySlot] = true;
+  }
+  ++g.recorded;
   bool firstFrame = !g.historyValid;
   {
     // This frame's cameras, for every pass that binds "frameData".
@@ -631,30 +888,29 @@ void Graph::execute() {
     data.cameraRight = glm::vec4(right * a * tanHalf, 0.0f);
     data.cameraUp = glm::vec4(up * tanHalf, 0.0f);
     data.previousCameraPosition = glm::vec4(p.position, 0.0f);
-    data.frameInfo = {g.options.width, g.options.height, uint32_t(frame_), g.options.seed};
+    data.frameInfo = {g.options.width, g.options.height, uint32_t(frame), g.options.seed};
     data.depthRange = {c.zNear, 0.0f, 0.0f, 0.0f};
-    transitionBuffer(g.cmd, g.frameData, transferDestination());
-    vkCmdUpdateBuffer(g.cmd, g.frameData.buffer, 0, sizeof data, &data);
-    transitionBuffer(g.cmd, g.frameData, shaderReadAnyStage());
+    transitionBuffer(cmd, g.frameData, transferDestination());
+    vkCmdUpdateBuffer(cmd, g.frameData.buffer, 0, sizeof data, &data);
+    transitionBuffer(cmd, g.frameData, shaderReadAnyStage());
   }
   if (firstFrame) {
     // History starts cleared: a pass reading it sees zeros and is told it is invalid.
     for (Resource& r : g.resources) {
       if (!r.history) continue;
-      Texture& prev = g.previous(r, frame_);
-      transitionTexture(g.cmd, prev, transferDestination(), true);
+      Texture& prev = g.previous(r, frame);
+      transitionTexture(cmd, prev, transferDestination(), true);
       VkClearColorValue zero{};
       VkImageSubresourceRange range{prev.aspect(), 0, 1, 0, 1};
-      vkCmdClearColorImage(g.cmd, prev.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &zero, 1,
-                           &range);
+      vkCmdClearColorImage(cmd, prev.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &zero, 1, &range);
     }
   }
 
   for (size_t position = 0; position < g.order.size(); ++position) {
     Node& n = g.nodes[g.order[position]];
     ExecuteContext ctx;
-    ctx.cmd = g.cmd;
-    ctx.frame = frame_;
+    ctx.cmd = cmd;
+    ctx.frame = frame;
     ctx.seed = g.options.seed;
     ctx.width = g.options.width;
     ctx.height = g.options.height;
@@ -678,38 +934,75 @@ void Graph::execute() {
       if (r->desc.kind == ResourceKind::Buffer) {
         b.buffer = &r->buffer;
       } else {
-        b.texture = previousFrame ? &g.previous(*r, frame_) : &g.current(*r, frame_);
+        b.texture = previousFrame ? &g.previous(*r, frame) : &g.current(*r, frame);
         // Attachments must be in their layout before the pass begins rendering; compute
         // uses are prepared per dispatch by ComputeProgram. An aliased texture's old contents
         // belong to another resource: drop them on the producer's first touch each frame.
         if (p.direction != PortDirection::Input) {
           bool discard = r->aliasSlot >= 0;
           if (p.use == TextureUse::ColorAttachment) {
-            transitionTexture(g.cmd, *b.texture, colorAttachmentWrite(), discard);
+            transitionTexture(cmd, *b.texture, colorAttachmentWrite(), discard);
           } else if (p.use == TextureUse::DepthAttachment) {
-            transitionTexture(g.cmd, *b.texture, depthAttachmentWrite(), discard);
+            transitionTexture(cmd, *b.texture, depthAttachmentWrite(), discard);
           } else if (discard) {
-            transitionTexture(g.cmd, *b.texture, storageWrite(), true);
+            transitionTexture(cmd, *b.texture, storageWrite(), true);
           }
         }
       }
       ctx.bindings_.push_back(b);
     }
-    if (g.queries) {
-      vkCmdWriteTimestamp2(g.cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, g.queries,
+    if (queries) {
+      vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, queries,
                            uint32_t(2 * position));
     }
     n.pass->execute(ctx);
-    if (g.queries) {
-      vkCmdWriteTimestamp2(g.cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, g.queries,
+    if (queries) {
+      vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, queries,
                            uint32_t(2 * position + 1));
     }
   }
   // Leave marked outputs readable by transfers and later frames' shaders alike.
   for (Resource& r : g.resources) {
-    if (r.marked && r.desc.kind == ResourceKind::Texture) {
-      transitionTexture(g.cmd, g.current(r, frame_), storageRead());
+    if (r.marked && r.importIndex < 0 && r.desc.kind == ResourceKind::Texture) {
+      transitionTexture(cmd, g.current(r, frame), storageRead());
     }
+  }
+  // Host resources: keep a copy for history readers, then hand them back as the host asked.
+  for (ImportState& state : g.importStates) {
+    if (state.resource < 0) continue;
+    Resource& r = g.resources[size_t(state.resource)];
+    if (r.desc.kind == ResourceKind::Buffer) {
+      exitBarrier(cmd, nullptr, &r.buffer, state.buffer.exit);
+      continue;
+    }
+    Texture& host = r.textures[0].texture;
+    if (r.history) {
+      Texture& copy = r.textures[1].texture;
+      transitionTexture(cmd, host, transferSource());
+      transitionTexture(cmd, copy, transferDestination());
+      VkImageCopy region{};
+      region.srcSubresource = {host.aspect(), 0, 0, 1};
+      region.dstSubresource = region.srcSubresource;
+      region.extent = {host.width, host.height, 1};
+      vkCmdCopyImage(cmd, host.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, copy.image,
+                     VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+    }
+    exitBarrier(cmd, &host, nullptr, state.texture.exit);
+  }
+}
+
+void Graph::execute() {
+  Impl& g = *impl_;
+  VkDevice dev = g.device.handle();
+  vkResetCommandBuffer(g.cmd, 0);
+  VkCommandBufferBeginInfo begin{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
+  begin.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+  vkCheck(vkBeginCommandBuffer(g.cmd, &begin), "vkBeginCommandBuffer");
+  try {
+    g.recordFrame(g.cmd, frame_);
+  } catch (...) {
+    vkEndCommandBuffer(g.cmd);
+    throw;
   }
   vkCheck(vkEndCommandBuffer(g.cmd), "vkEndCommandBuffer");
   VkSubmitInfo submit{VK_STRUCTURE_TYPE_SUBMIT_INFO};
@@ -718,26 +1011,190 @@ void Graph::execute() {
   vkCheck(vkResetFences(dev, 1, &g.fence), "vkResetFences");
   vkCheck(vkQueueSubmit(g.device.queue(), 1, &submit, g.fence), "vkQueueSubmit");
   vkCheck(vkWaitForFences(dev, 1, &g.fence, VK_TRUE, UINT64_MAX), "vkWaitForFences");
-
-  timings_.clear();
-  frameMs_ = 0.0;
-  if (g.queries) {
-    std::vector<uint64_t> stamps(g.order.size() * 2);
-    vkCheck(vkGetQueryPoolResults(dev, g.queries, 0, uint32_t(stamps.size()),
-                                  stamps.size() * sizeof(uint64_t), stamps.data(), sizeof(uint64_t),
-                                  VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
-            "vkGetQueryPoolResults");
-    double toMs = g.device.timestampPeriodNs() * 1e-6;
-    for (size_t i = 0; i < g.order.size(); ++i) {
-      timings_.push_back(
-          {g.nodes[g.order[i]].desc.name, double(stamps[2 * i + 1] - stamps[2 * i]) * toMs});
-    }
-    frameMs_ = double(stamps.back() - stamps.front()) * toMs;
-  }
+  readTimings(true);
   g.historyValid = true;
   g.previousCamera = g.camera;
   g.hasPreviousCamera = true;
   ++frame_;
+}
+
+void Graph::readTimings(bool wait) {
+  Impl& g = *impl_;
+  if (g.queryPools.empty()) {
+    timings_.clear();
+    frameMs_ = 0.0;
+    return;
+  }
+  size_t slot = g.lastQuerySlot;
+  if (!g.queryPending[slot]) return;
+  std::vector<uint64_t> stamps(g.order.size() * 2);
+  VkResult result =
+      vkGetQueryPoolResults(g.device.handle(), g.queryPools[slot], 0, uint32_t(stamps.size()),
+                            stamps.size() * sizeof(uint64_t), stamps.data(), sizeof(uint64_t),
+                            VK_QUERY_RESULT_64_BIT | (wait ? VK_QUERY_RESULT_WAIT_BIT : 0));
+  if (result == VK_NOT_READY) return;  // keep the last timings
+  vkCheck(result, "vkGetQueryPoolResults");
+  g.queryPending[slot] = false;
+  timings_.clear();
+  double toMs = g.device.timestampPeriodNs() * 1e-6;
+  for (size_t i = 0; i < g.order.size(); ++i) {
+    timings_.push_back(
+        {g.nodes[g.order[i]].desc.name, double(stamps[2 * i + 1] - stamps[2 * i]) * toMs});
+  }
+  frameMs_ = double(stamps.back() - stamps.front()) * toMs;
+}
+
+void Graph::record(VkCommandBuffer cmd) {
+  Impl& g = *impl_;
+  // The frame that last used this frame's query pool has completed (framesInFlight contract).
+  if (!g.queryPools.empty()) {
+    g.lastQuerySlot = size_t(g.recorded % g.queryPools.size());
+    readTimings(false);
+  }
+  g.recordFrame(cmd, frame_);
+  g.historyValid = true;
+  g.previousCamera = g.camera;
+  g.hasPreviousCamera = true;
+  ++frame_;
+}
+
+void Graph::bindImport(const std::string& name, const ExternalTexture& texture) {
+  Impl& g = *impl_;
+  const GraphDesc::Import* import = desc_.findImport(name);
+  std::string where = g.file + ": import '" + name + "': ";
+  if (!import) {
+    std::string known;
+    for (const auto& d : desc_.imports) known += (known.empty() ? "" : ", ") + d.name;
+    throw Error(where + "no such import (" +
+                (known.empty() ? "the graph declares none" : "imports are: " + known) + ")");
+  }
+  if (import->kind != ResourceKind::Texture)
+    throw Error(where + "is a buffer import; bind an ExternalBuffer");
+  if (!texture.image || !texture.view) throw Error(where + "image and view must be set");
+  if (texture.format != import->format) {
+    throw Error(where + "declared " + std::string(formatName(import->format)) +
+                " but the bound image is " + std::string(formatName(texture.format)));
+  }
+  uint32_t w = std::max(1u, uint32_t(std::lround(g.options.width * import->scale)));
+  uint32_t h = std::max(1u, uint32_t(std::lround(g.options.height * import->scale)));
+  if (texture.width != w || texture.height != h) {
+    throw Error(where + "expected " + std::to_string(w) + "x" + std::to_string(h) +
+                " (the graph's frame size" +
+                (import->scale != 1.0f ? " times " + std::to_string(import->scale) : "") +
+                ") but the bound image is " + std::to_string(texture.width) + "x" +
+                std::to_string(texture.height));
+  }
+  auto& state = g.importStates[size_t(import - desc_.imports.data())];
+  VkImageUsageFlags missing = state.requiredUsage & ~texture.usage;
+  if (texture.usage != 0 && missing) {
+    std::string names;
+    auto add = [&](VkImageUsageFlags bit, const char* n) {
+      if (missing & bit) names += (names.empty() ? "" : ", ") + std::string(n);
+    };
+    add(VK_IMAGE_USAGE_STORAGE_BIT, "STORAGE");
+    add(VK_IMAGE_USAGE_SAMPLED_BIT, "SAMPLED");
+    add(VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT, "COLOR_ATTACHMENT");
+    add(VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT, "DEPTH_STENCIL_ATTACHMENT");
+    add(VK_IMAGE_USAGE_TRANSFER_SRC_BIT, "TRANSFER_SRC (a history edge reads it)");
+    throw Error(where + "the image lacks the usage its ports need: " + names);
+  }
+  state.texture = texture;
+  state.bound = true;
+}
+
+void Graph::bindImport(const std::string& name, const ExternalBuffer& buffer) {
+  Impl& g = *impl_;
+  const GraphDesc::Import* import = desc_.findImport(name);
+  std::string where = g.file + ": import '" + name + "': ";
+  if (!import) {
+    std::string known;
+    for (const auto& d : desc_.imports) known += (known.empty() ? "" : ", ") + d.name;
+    throw Error(where + "no such import (" +
+                (known.empty() ? "the graph declares none" : "imports are: " + known) + ")");
+  }
+  if (import->kind != ResourceKind::Buffer)
+    throw Error(where + "is a texture import; bind an ExternalTexture");
+  if (!buffer.buffer) throw Error(where + "buffer must be set");
+  auto& state = g.importStates[size_t(import - desc_.imports.data())];
+  if (buffer.size < state.requiredBytes) {
+    throw Error(where + "the ports need " + std::to_string(state.requiredBytes) +
+                " bytes but the bound buffer has " + std::to_string(buffer.size));
+  }
+  state.buffer = buffer;
+  state.bound = true;
+}
+
+uint32_t Graph::width() const {
+  return impl_->options.width;
+}
+
+uint32_t Graph::height() const {
+  return impl_->options.height;
+}
+
+const Camera& Graph::camera() const {
+  return impl_->camera;
+}
+
+void Graph::resize(uint32_t width, uint32_t height) {
+  if (width == 0 || height == 0) throw Error("graph size must be at least 1x1");
+  GraphOptions options = impl_->options;
+  options.width = width;
+  options.height = height;
+  Camera camera = impl_->camera;
+  auto old = std::move(impl_);
+  vkDeviceWaitIdle(old->device.handle());
+  impl_ = std::make_unique<Impl>(old->device, old->registry, old->shaders, options);
+  try {
+    build();
+  } catch (...) {
+    impl_ = std::move(old);
+    throw;
+  }
+  impl_->camera = camera;
+  frame_ = 0;
+  timings_.clear();
+  frameMs_ = 0.0;
+}
+
+bool Graph::setParam(const std::string& passName, const std::string& param, const Json& value) {
+  auto it = std::find_if(desc_.passes.begin(), desc_.passes.end(),
+                         [&](const GraphDesc::Pass& p) { return p.name == passName; });
+  if (it == desc_.passes.end()) throw Error("graph has no pass '" + passName + "'");
+  const PassInfo* info = impl_->registry.find(it->type);
+  const ParamDesc* declared = info ? info->schema.find(param) : nullptr;
+  std::string where = impl_->file + ": " + it->path + ".params." + param + ": ";
+  if (!declared) {
+    std::string known;
+    if (info) {
+      for (const ParamDesc& d : info->schema.params())
+        known += (known.empty() ? "" : ", ") + d.name;
+    }
+    throw Error(where + "unknown parameter (expected one of: " + known + ")");
+  }
+  std::string problem = info->schema.check(param, value);
+  if (!problem.empty()) throw Error(where + problem);
+  Json stored = value;
+  if (declared->type == ParamType::Int) stored = int(value.get<double>());
+  Json previous = it->params.contains(param) ? it->params[param] : Json();
+  it->params[param] = stored;
+  if (!declared->recompiles) {
+    pass(passName).params().set(param, stored);
+    return false;
+  }
+  try {
+    Camera camera = impl_->camera;
+    resize(impl_->options.width, impl_->options.height);
+    impl_->camera = camera;
+  } catch (...) {
+    if (previous.is_null()) {
+      it->params.erase(param);
+    } else {
+      it->params[param] = previous;
+    }
+    throw;
+  }
+  return true;
 }
 
 std::vector<std::string> Graph::executionOrder() const {

@@ -1,5 +1,6 @@
 // Parsing graph JSON into a GraphDesc. Structure only: pass types and ports are checked when
 // the graph is compiled against a registry.
+#include <algorithm>
 #include <fstream>
 #include <regex>
 #include <set>
@@ -133,7 +134,8 @@ GraphDesc GraphDesc::parse(const std::string& text, const std::string& file) {
     fail(file, duplicates.duplicatePath, "duplicate name (each key may appear once)");
   }
   if (!root.is_object()) fail(file, "", "expected a JSON object, got " + describe(root));
-  checkFields(file, "", root, {"name", "description", "passes", "edges", "history", "outputs"});
+  checkFields(file, "", root,
+              {"name", "description", "passes", "imports", "edges", "history", "outputs"});
 
   GraphDesc desc;
   desc.file = file;
@@ -152,6 +154,8 @@ GraphDesc GraphDesc::parse(const std::string& text, const std::string& file) {
     std::string path = "passes." + name;
     if (!isIdentifier(name))
       fail(file, path, "pass names must be identifiers ([A-Za-z_][A-Za-z0-9_]*)");
+    if (name == kImportsPass)
+      fail(file, path, "'imports' is reserved: edges name imported resources \"imports.<name>\"");
     if (!value.is_object())
       fail(file, path, "expected an object with \"type\", got " + describe(value));
     checkFields(file, path, value, {"type", "params"});
@@ -170,9 +174,65 @@ GraphDesc GraphDesc::parse(const std::string& text, const std::string& file) {
     }
     desc.passes.push_back(std::move(pass));
   }
+  if (root.contains("imports")) {
+    const Json& imports = root["imports"];
+    if (!imports.is_object()) {
+      fail(file, "imports", "expected an object of named imports, got " + describe(imports));
+    }
+    for (const auto& [name, value] : imports.items()) {
+      std::string path = "imports." + name;
+      if (!isIdentifier(name))
+        fail(file, path, "import names must be identifiers ([A-Za-z_][A-Za-z0-9_]*)");
+      if (!value.is_object())
+        fail(file, path, "expected an object with \"format\" or \"kind\", got " + describe(value));
+      checkFields(file, path, value, {"kind", "format", "scale", "description"});
+      Import import;
+      import.name = name;
+      import.path = path;
+      if (value.contains("kind")) {
+        const Json& kind = value["kind"];
+        if (!kind.is_string() || (kind != "texture" && kind != "buffer"))
+          fail(file, path + ".kind",
+               "expected \"texture\" or \"buffer\", got " +
+                   (kind.is_string() ? "\"" + kind.get<std::string>() + "\"" : describe(kind)));
+        if (kind == "buffer") import.kind = ResourceKind::Buffer;
+      }
+      if (import.kind == ResourceKind::Buffer) {
+        for (const char* key : {"format", "scale"}) {
+          if (value.contains(key))
+            fail(file, path + "." + key, "a buffer import has no " + std::string(key));
+        }
+      } else {
+        if (!value.contains("format"))
+          fail(file, path + ".format",
+               "missing (a texture import needs a format, e.g. \"rgba32f\")");
+        const Json& format = value["format"];
+        std::optional<Format> parsed;
+        if (format.is_string()) parsed = parseFormat(format.get<std::string>());
+        if (!parsed || *parsed == Format::Unknown) {
+          fail(file, path + ".format",
+               "expected a format name (rgba32f, rgba16f, rg32f, rg16f, r32f, r16f, rgba8, r32ui, "
+               "rg32ui, rgba32ui, d32f), got " +
+                   (format.is_string() ? "\"" + format.get<std::string>() + "\""
+                                       : describe(format)));
+        }
+        import.format = *parsed;
+        if (value.contains("scale")) {
+          const Json& scale = value["scale"];
+          if (!scale.is_number() || !(scale.get<double>() > 0.0) || scale.get<double>() > 16.0)
+            fail(file, path + ".scale", "expected a number in (0, 16], got " + scale.dump());
+          import.scale = scale.get<float>();
+        }
+      }
+      desc.imports.push_back(std::move(import));
+    }
+  }
   desc.edges = parseEdges(file, root, "edges");
   desc.history = parseEdges(file, root, "history");
 
+  bool writesImport = std::any_of(desc.edges.begin(), desc.edges.end(),
+                                  [](const Edge& e) { return e.toPass == kImportsPass; });
+  if (!root.contains("outputs") && writesImport) return desc;
   if (!root.contains("outputs"))
     fail(file, "outputs", "missing (expected an array of \"pass.output\")");
   const Json& outputs = root["outputs"];
@@ -189,6 +249,77 @@ GraphDesc GraphDesc::parse(const std::string& text, const std::string& file) {
     desc.outputs.push_back({pass, port, path});
   }
   return desc;
+}
+
+const GraphDesc::Import* GraphDesc::findImport(const std::string& name) const {
+  for (const Import& i : imports) {
+    if (i.name == name) return &i;
+  }
+  return nullptr;
+}
+
+void GraphDesc::addImport(const Import& import) {
+  std::string where = (file.empty() ? "<graph>" : file) + ": imports." + import.name + ": ";
+  if (!isIdentifier(import.name))
+    throw Error(where + "import names must be identifiers ([A-Za-z_][A-Za-z0-9_]*)");
+  if (findImport(import.name)) throw Error(where + "duplicate name (each import is declared once)");
+  if (import.kind == ResourceKind::Texture && import.format == Format::Unknown)
+    throw Error(where + "a texture import needs a format");
+  Import copy = import;
+  copy.path = "imports." + import.name;
+  imports.push_back(std::move(copy));
+}
+
+void GraphDesc::addEdge(const std::string& from, const std::string& to) {
+  std::string path = "edges[" + std::to_string(edges.size()) + "]";
+  Edge edge;
+  std::tie(edge.fromPass, edge.fromPort) = splitEndpoint(file, path + "[0]", Json(from));
+  std::tie(edge.toPass, edge.toPort) = splitEndpoint(file, path + "[1]", Json(to));
+  edge.path = path;
+  edges.push_back(edge);
+}
+
+void GraphDesc::replacePassWithImports(const std::string& pass,
+                                       const std::vector<std::pair<std::string, Format>>& ports) {
+  std::string name = file.empty() ? "<graph>" : file;
+  auto it =
+      std::find_if(passes.begin(), passes.end(), [&](const Pass& p) { return p.name == pass; });
+  if (it == passes.end()) {
+    std::string known;
+    for (const Pass& p : passes) known += (known.empty() ? "" : ", ") + p.name;
+    throw Error(name + ": cannot replace pass '" + pass + "': no such pass (passes are: " + known +
+                ")");
+  }
+  std::string listed;
+  for (const auto& [port, format] : ports) listed += (listed.empty() ? "" : ", ") + port;
+  auto reroute = [&](std::vector<Edge>& list) {
+    std::vector<Edge> kept;
+    for (const Edge& e : list) {
+      if (e.toPass == pass) continue;  // its inputs go with it
+      if (e.fromPass != pass) {
+        kept.push_back(e);
+        continue;
+      }
+      auto port = std::find_if(ports.begin(), ports.end(),
+                               [&](const auto& p) { return p.first == e.fromPort; });
+      if (port == ports.end()) {
+        throw Error(name + ": " + e.path + ": '" + pass + "." + e.fromPort + "' feeds '" +
+                    e.toPass + "." + e.toPort + "' but is not among the imports replacing '" +
+                    pass + "' (given: " + (listed.empty() ? "none" : listed) + ")");
+      }
+      Edge replaced = e;
+      replaced.fromPass = kImportsPass;
+      kept.push_back(replaced);
+    }
+    list = std::move(kept);
+  };
+  reroute(edges);
+  reroute(history);  // the graph keeps a copy of the host's previous frame for these
+  for (const auto& [port, format] : ports) {
+    if (!findImport(port)) addImport({port, ResourceKind::Texture, format, 1.0f, ""});
+  }
+  std::erase_if(outputs, [&](const Output& o) { return o.pass == pass; });
+  passes.erase(it);
 }
 
 GraphDesc GraphDesc::load(const std::filesystem::path& file) {

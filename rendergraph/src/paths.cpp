@@ -1,5 +1,8 @@
 #include "paths.h"
 
+#include <dlfcn.h>
+
+#include <algorithm>
 #include <cstdlib>
 #include <sstream>
 
@@ -9,6 +12,27 @@ std::filesystem::path executableDir() {
   std::error_code ec;
   std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
   return ec ? std::filesystem::current_path() : exe.parent_path();
+}
+
+std::filesystem::path libraryDir() {
+  Dl_info info{};
+  // Any function of this library names the file it was loaded from.
+  if (dladdr(reinterpret_cast<void*>(&libraryDir), &info) && info.dli_fname) {
+    std::error_code ec;
+    std::filesystem::path file = std::filesystem::canonical(info.dli_fname, ec);
+    if (!ec) return file.parent_path();
+  }
+  return {};
+}
+
+std::vector<std::filesystem::path> installedPluginFolders() {
+  std::vector<std::filesystem::path> folders;
+  std::filesystem::path lib = libraryDir();
+#ifdef GUIDEGRAPH_LIB_TO_PLUGINS
+  if (!lib.empty() && std::filesystem::is_directory(lib / GUIDEGRAPH_LIB_TO_PLUGINS))
+    folders.push_back((lib / GUIDEGRAPH_LIB_TO_PLUGINS).lexically_normal());
+#endif
+  return folders;
 }
 
 std::vector<std::filesystem::path> defaultShaderRoots() {
@@ -23,6 +47,14 @@ std::vector<std::filesystem::path> defaultShaderRoots() {
   // Installed layout first, so an installed tree never reads a stale source checkout.
   std::filesystem::path installed = executableDir() / ".." / "share" / "guidegraph" / "shaders";
   if (std::filesystem::is_directory(installed)) roots.push_back(installed.lexically_normal());
+#ifdef GUIDEGRAPH_LIB_TO_SHADERS
+  // Beside the installed library, wherever the host executable lives.
+  std::filesystem::path lib = libraryDir();
+  if (!lib.empty() && std::filesystem::is_directory(lib / GUIDEGRAPH_LIB_TO_SHADERS)) {
+    std::filesystem::path root = (lib / GUIDEGRAPH_LIB_TO_SHADERS).lexically_normal();
+    if (std::find(roots.begin(), roots.end(), root) == roots.end()) roots.push_back(root);
+  }
+#endif
 #ifdef GUIDEGRAPH_SOURCE_SHADER_DIR
   roots.emplace_back(GUIDEGRAPH_SOURCE_SHADER_DIR);
 #endif

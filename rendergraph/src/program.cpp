@@ -146,7 +146,9 @@ ShaderProgram::ShaderProgram(Device& device, std::string name, VkPipelineBindPoi
 
 ShaderProgram::~ShaderProgram() {
   VkDevice dev = device_.handle();
-  for (VkDescriptorPool pool : pools_) vkDestroyDescriptorPool(dev, pool, nullptr);
+  for (PoolSet& set : poolSets_) {
+    for (VkDescriptorPool pool : set.pools) vkDestroyDescriptorPool(dev, pool, nullptr);
+  }
   if (sampler_) vkDestroySampler(dev, sampler_, nullptr);
   if (pipeline_) vkDestroyPipeline(dev, pipeline_, nullptr);
   if (layout_) vkDestroyPipelineLayout(dev, layout_, nullptr);
@@ -239,7 +241,7 @@ void ShaderProgram::setConstantBytes(const void* data, uint32_t size) {
   std::memcpy(constants_.data(), data, size);
 }
 
-void ShaderProgram::growPool() {
+void ShaderProgram::growPool(PoolSet& set) {
   constexpr uint32_t kSetsPerPool = 32;
   std::vector<VkDescriptorPoolSize> sizes;
   for (const ShaderBinding& b : reflection_.bindings) sizes.push_back({b.type, kSetsPerPool});
@@ -249,7 +251,7 @@ void ShaderProgram::growPool() {
   info.pPoolSizes = sizes.data();
   VkDescriptorPool pool = VK_NULL_HANDLE;
   vkCheck(vkCreateDescriptorPool(device_.handle(), &info, nullptr, &pool), "descriptor pool");
-  pools_.push_back(pool);
+  set.pools.push_back(pool);
 }
 
 void ShaderProgram::prepareResources(VkCommandBuffer cmd) {
@@ -269,18 +271,21 @@ void ShaderProgram::prepareResources(VkCommandBuffer cmd) {
 
 void ShaderProgram::bindState(VkCommandBuffer cmd) {
   VkDevice dev = device_.handle();
-  if (frameSeen_ != device_.frameCounter()) {
-    // The previous frame has completed: its descriptor sets are free again.
-    for (VkDescriptorPool pool : pools_) vkResetDescriptorPool(dev, pool, 0);
-    currentPool_ = 0;
-    frameSeen_ = device_.frameCounter();
+  uint64_t frame = device_.frameCounter();
+  if (poolSets_.size() != device_.framesInFlight()) poolSets_.resize(device_.framesInFlight());
+  PoolSet& pools = poolSets_[frame % poolSets_.size()];
+  if (pools.frame != frame) {
+    // The frame that last used these pools has completed: its descriptor sets are free again.
+    for (VkDescriptorPool pool : pools.pools) vkResetDescriptorPool(dev, pool, 0);
+    pools.current = 0;
+    pools.frame = frame;
   }
   VkDescriptorSet set = VK_NULL_HANDLE;
   if (!bound_.empty()) {
     while (true) {
-      if (currentPool_ == pools_.size()) growPool();
+      if (pools.current == pools.pools.size()) growPool(pools);
       VkDescriptorSetAllocateInfo alloc{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-      alloc.descriptorPool = pools_[currentPool_];
+      alloc.descriptorPool = pools.pools[pools.current];
       alloc.descriptorSetCount = 1;
       alloc.pSetLayouts = &setLayout_;
       VkResult result = vkAllocateDescriptorSets(dev, &alloc, &set);
@@ -288,7 +293,7 @@ void ShaderProgram::bindState(VkCommandBuffer cmd) {
       if (result != VK_ERROR_OUT_OF_POOL_MEMORY && result != VK_ERROR_FRAGMENTED_POOL) {
         vkCheck(result, "vkAllocateDescriptorSets");
       }
-      ++currentPool_;
+      ++pools.current;
     }
     std::vector<VkWriteDescriptorSet> writes(bound_.size());
     std::vector<VkDescriptorImageInfo> images(bound_.size());

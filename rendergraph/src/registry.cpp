@@ -80,6 +80,14 @@ std::vector<std::filesystem::path> PassRegistry::defaultPluginFolders() {
   for (auto candidate : {exe / ".." / "plugins", exe / ".." / "lib" / "guidegraph" / "plugins"}) {
     if (std::filesystem::is_directory(candidate)) folders.push_back(candidate.lexically_normal());
   }
+  // An installed tree: beside the library, wherever the host executable is.
+  for (const auto& candidate : installedPluginFolders()) {
+    std::error_code ec;
+    bool seen = std::any_of(folders.begin(), folders.end(), [&](const auto& f) {
+      return std::filesystem::equivalent(f, candidate, ec);
+    });
+    if (!seen) folders.push_back(candidate);
+  }
   return folders;
 }
 

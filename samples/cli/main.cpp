@@ -1,11 +1,17 @@
 // guidegraph: render graphs, validate them, list passes. Exit 0 on success, otherwise a
 // one-line reason on stderr and a non-zero code (1 for errors, 2 for bad usage).
 #include <CLI/CLI.hpp>
+#include <unistd.h>
+
 #include <cstdio>
 #include <exception>
+#include <filesystem>
+#include <string>
+#include <vector>
 
 #include "commands.h"
 #include "compare.h"
+#include "flicker_bench.h"
 #include "guidegraph/error.h"
 
 int main(int argc, char** argv) {
@@ -78,6 +84,17 @@ int main(int argc, char** argv) {
   qualityCmd->add_option("spec", qualitySpec, "bench spec JSON (samples/bench/*.json)")->required();
   qualityCmd->add_option("--out", qualityOut, "folder for <name>.md, .csv and .png");
 
+  FlickerOptions flicker;
+  CLI::App* flickerCmd = app.add_subcommand(
+      "bench-flicker", "SVGF: temporal stability, error vs reference and cost per stage");
+  addCommon(flickerCmd);
+  flickerCmd->add_option("--graphs", flicker.graphs, "comma-separated graphs (names in graphs/)");
+  flickerCmd->add_option("--scenes", flicker.scenes, "comma-separated scene names");
+  flickerCmd->add_option("--size", flicker.size, "image size WxH");
+  flickerCmd->add_option("--frames", flicker.frames, "frames per graph")->check(CLI::PositiveNumber);
+  flickerCmd->add_option("--reference-spp", flicker.referenceSpp, "samples of the references");
+  flickerCmd->add_option("--out", flicker.out, "folder for flicker.md, .csv and .png");
+
   std::string graphFile, graphSize = "320x180";
   bool dot = false;
   CLI::App* graphCmd = app.add_subcommand("graph", "validate a graph and print its compiled form");
@@ -85,6 +102,11 @@ int main(int argc, char** argv) {
   graphCmd->add_option("graph", graphFile, "graph JSON file")->required();
   graphCmd->add_option("--size", graphSize, "frame size WxH used for memory figures");
   graphCmd->add_flag("--dot", dot, "print Graphviz DOT instead");
+
+  // `guidegraph view ...` runs guidegraph-view (docs/viewer.md) from the same folder.
+  CLI::App* viewCmd = app.add_subcommand(
+      "view", "open the interactive viewer: view --scene S --graph G (docs/viewer.md)");
+  viewCmd->prefix_command();
 
   bool markdown = false;
   CLI::App* passesCmd = app.add_subcommand("passes", "list registered passes");
@@ -115,8 +137,21 @@ int main(int argc, char** argv) {
       return guidegraph::cli::compare(common, compareRef, compareTest, compareMetric, compareMap);
     }
     if (*qualityCmd) return guidegraph::cli::benchQuality(common, qualitySpec, qualityOut);
+    if (*flickerCmd) return guidegraph::cli::benchFlicker(common, flicker);
     if (*graphCmd) return guidegraph::cli::graph(common, graphFile, graphSize, dot);
     if (*passesCmd) return guidegraph::cli::passes(common, markdown);
+    if (*viewCmd) {
+      std::error_code ec;
+      auto exe =
+          std::filesystem::read_symlink("/proc/self/exe", ec).parent_path() / "guidegraph-view";
+      std::vector<std::string> args = viewCmd->remaining();
+      std::vector<char*> argvView{const_cast<char*>(exe.c_str())};
+      for (std::string& a : args) argvView.push_back(a.data());
+      argvView.push_back(nullptr);
+      execv(exe.c_str(), argvView.data());
+      throw guidegraph::Error("cannot run " + exe.string() +
+                              " (it is built when libglfw3-dev and libimgui-dev are installed)");
+    }
   } catch (const guidegraph::Error& e) {
     std::fprintf(stderr, "guidegraph: %s\n", e.what());
     return 1;

@@ -20,7 +20,53 @@ struct DeviceOptions {
   bool validation = false;
   // "auto" (a real GPU if present, else lavapipe), "lavapipe", "gpu" or an index into the
   // physical-device list. Empty means: the GUIDEGRAPH_DEVICE environment variable, else auto.
+  // Ignored when the device is adopted from a host (ExternalDevice).
   std::string selection;
+  // Frames a host may have in flight on the GPU. Graph::record() for frame N reuses the
+  // per-frame state (descriptor sets, timestamp queries) of frame N - framesInFlight, which
+  // must have completed. Graph::execute() waits for each frame and works with any value.
+  uint32_t framesInFlight = 1;
+};
+
+// Handles a host created itself. A Device adopting them uses them and destroys none of them;
+// it creates (and destroys) only its own command pool and, with validation, a debug messenger.
+struct ExternalDevice {
+  VkInstance instance = VK_NULL_HANDLE;  // created with apiVersion >= 1.3
+  VkPhysicalDevice physicalDevice = VK_NULL_HANDLE;
+  VkDevice device = VK_NULL_HANDLE;
+  // A queue of `queueFamily`, which must support graphics and compute. The runtime submits on
+  // it only from Graph::execute() and one-off uploads/readbacks (scene upload, readTexture);
+  // the host must not submit to it from another thread at the same time.
+  VkQueue queue = VK_NULL_HANDLE;
+  uint32_t queueFamily = 0;
+  // The pNext chain given to vkCreateDevice (VkPhysicalDeviceFeatures2 followed by
+  // VkPhysicalDeviceVulkan11/12/13Features, in any order), so the runtime knows which optional
+  // features it may use. synchronization2 and dynamicRendering must be enabled. Null: only
+  // those two are assumed. DeviceFeatures below builds a suitable chain.
+  const void* enabledFeatures = nullptr;
+};
+
+// The features the runtime needs (synchronization2, dynamicRendering) and those it uses where
+// supported (shaderFloat64, shaderInt64, scalarBlockLayout, bufferDeviceAddress, ...), for a
+// host that creates the VkDevice itself: put chain() into VkDeviceCreateInfo::pNext, and pass
+// it again as ExternalDevice::enabledFeatures. The host may enable more features in it.
+class DeviceFeatures {
+ public:
+  explicit DeviceFeatures(VkPhysicalDevice physicalDevice);
+  DeviceFeatures(const DeviceFeatures& other) { *this = other; }
+  DeviceFeatures& operator=(const DeviceFeatures& other);
+
+  // Links the structs below (features2 -> vulkan12 -> vulkan13) and returns the head.
+  VkPhysicalDeviceFeatures2* chain();
+  // Empty when the physical device has every required feature, else what it lacks.
+  const std::string& missing() const { return missing_; }
+
+  VkPhysicalDeviceFeatures2 features2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  VkPhysicalDeviceVulkan12Features vulkan12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
+  VkPhysicalDeviceVulkan13Features vulkan13{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
+
+ private:
+  std::string missing_;
 };
 
 struct ValidationMessage {
@@ -31,6 +77,10 @@ struct ValidationMessage {
 class Device {
  public:
   explicit Device(const DeviceOptions& options = {});
+  // Adopts a host's instance, device and queue (see ExternalDevice). With
+  // options.validation the host's instance must have VK_EXT_debug_utils enabled (and the
+  // validation layer, for there to be messages); the runtime then records messages as above.
+  explicit Device(const ExternalDevice& external, const DeviceOptions& options = {});
   ~Device();
   Device(const Device&) = delete;
   Device& operator=(const Device&) = delete;
@@ -48,6 +98,9 @@ class Device {
   bool supportsFloat64() const { return float64_; }
   bool supportsBufferDeviceAddress() const { return bufferDeviceAddress_; }
   bool validationEnabled() const { return validation_; }
+  // False for a Device adopted from a host: it destroys neither the device nor the instance.
+  bool ownsHandles() const { return ownsHandles_; }
+  uint32_t framesInFlight() const { return framesInFlight_; }
 
   uint32_t findMemoryType(uint32_t typeBits, VkMemoryPropertyFlags flags) const;
   // `deviceAddress`: the memory backs buffers whose address shaders read
@@ -74,6 +127,9 @@ class Device {
                                            const VkDebugUtilsMessengerCallbackDataEXT* data,
                                            void* user);
   void pickPhysicalDevice(const std::string& selection);
+  void createMessenger();
+  void queryPhysicalDevice();  // properties, memory, the queue family's timestamps
+  void createCommandPool();
 
   VkInstance instance_ = VK_NULL_HANDLE;
   VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
@@ -88,6 +144,8 @@ class Device {
   bool float64_ = false;
   bool bufferDeviceAddress_ = false;
   bool validation_ = false;
+  bool ownsHandles_ = true;
+  uint32_t framesInFlight_ = 1;
   uint64_t frameCounter_ = 0;
   mutable std::mutex messagesMutex_;
   std::vector<ValidationMessage> messages_;

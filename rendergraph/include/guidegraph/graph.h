@@ -42,13 +42,40 @@ struct GraphDesc {
     std::string path;
   };
   std::vector<Output> outputs;
+  // Resources the host owns and binds with Graph::bindImport (docs/embedding.md). Edges name
+  // them "imports.<name>": an edge from an import feeds a pass input with the host's
+  // resource; an edge to an import makes a pass output write straight into it. A history edge
+  // from a texture import reads the host's previous frame, which the graph copies each frame.
+  struct Import {
+    std::string name;
+    ResourceKind kind = ResourceKind::Texture;
+    Format format = Format::Unknown;  // textures: required
+    float scale = 1.0f;               // textures: the size is scale x the frame size
+    std::string path;                 // "imports.posW"
+  };
+  std::vector<Import> imports;
 
   // Parses and checks the structure (not pass types); throws with file and JSON path.
   static GraphDesc parse(const std::string& text, const std::string& file);
   static GraphDesc load(const std::filesystem::path& file);
   // Overrides "pass.param=value" (validated against the schema when the graph is compiled).
   void setParam(const std::string& pass, const std::string& param, const Json& value);
+
+  const Import* findImport(const std::string& name) const;
+  // Declares an import (a name is an identifier, used once); throws guidegraph::Error.
+  void addImport(const Import& import);
+  // Appends the edge ["from", "to"] ("pass.port" or "imports.name" endpoints).
+  void addEdge(const std::string& from, const std::string& to);
+  // Removes `pass` and its edges. Each edge or history edge that read `pass.<port>` for a
+  // listed port reads the texture import "<port>" (declared here with the given format)
+  // instead; an edge reading any other output of the pass is an error. Outputs that name the
+  // pass are dropped. For hosts that bring their own G-buffer (docs/embedding.md).
+  void replacePassWithImports(const std::string& pass,
+                              const std::vector<std::pair<std::string, Format>>& ports);
 };
+
+// The pseudo pass name of imports in edge endpoints; no pass may take it.
+inline constexpr const char* kImportsPass = "imports";
 
 struct GraphOptions {
   uint32_t width = 320;
@@ -79,6 +106,34 @@ struct FrameData {
 // plane: depth is 1 at the near plane and 0 at infinity.
 glm::mat4 viewProjectionMatrix(const Camera& camera, float aspect);
 
+// A host image bound to a texture import for the frames recorded after the call. It must stay
+// alive (and unchanged) until the GPU has finished those frames.
+struct ExternalTexture {
+  VkImage image = VK_NULL_HANDLE;
+  VkImageView view = VK_NULL_HANDLE;  // 2D, one mip level and one layer, of `format`
+  Format format = Format::Unknown;    // must equal the import's format
+  uint32_t width = 0, height = 0;     // must equal the import's size (scale x frame size)
+  // The usage the image was created with: checked against the ports' uses (storage images,
+  // attachments) when non-zero.
+  VkImageUsageFlags usage = 0;
+  // `entry`: the state the host's commands before the frame leave the image in (their layout,
+  // stages and accesses); the graph's first use waits for them. `exit`: the state the graph
+  // leaves it in at the end of the frame, made available to those stages and accesses. The
+  // defaults are safe and slow: GENERAL layout, all commands, any memory access.
+  ResourceState entry{VK_IMAGE_LAYOUT_GENERAL, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT,
+                      VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT};
+  ResourceState exit = entry;
+};
+
+// A host buffer bound to a buffer import; the layout fields of entry and exit are ignored.
+struct ExternalBuffer {
+  VkBuffer buffer = VK_NULL_HANDLE;
+  uint64_t size = 0;  // at least what the connected ports declare
+  ResourceState entry{VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT,
+                      VK_ACCESS_2_MEMORY_READ_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT};
+  ResourceState exit = entry;
+};
+
 struct PassTiming {
   std::string pass;
   double ms = 0.0;
@@ -102,6 +157,28 @@ class Graph {
 
   // Records, submits and waits for one frame.
   void execute();
+  // Records one frame into the host's command buffer and returns without submitting or
+  // waiting (docs/embedding.md). `cmd` is a primary command buffer in the recording state,
+  // outside any render pass, from a pool of the device's queue family; command buffers with
+  // graph work must be submitted to that queue in the order they were recorded. Every import
+  // must be bound. Before the call the GPU must have finished the frame recorded
+  // Device::framesInFlight() record() calls earlier. Timings then lag by that many frames.
+  void record(VkCommandBuffer cmd);
+  // Binds a host resource to an import of the graph; throws if the name, kind, format or size
+  // do not match. Binding again (a new swapchain image, a resized target) replaces it.
+  void bindImport(const std::string& name, const ExternalTexture& texture);
+  void bindImport(const std::string& name, const ExternalBuffer& buffer);
+  // The graph's imports, as declared.
+  const std::vector<GraphDesc::Import>& imports() const { return desc_.imports; }
+  // Rebuilds every resource and pipeline for a new frame size (parameters, camera and
+  // bindings-to-be are kept; imports must be bound again at the new size; history restarts).
+  // Waits for the device to be idle.
+  void resize(uint32_t width, uint32_t height);
+  uint32_t width() const;
+  uint32_t height() const;
+  // Sets a parameter of a pass, validated against its schema. A parameter marked `recompiles`
+  // rebuilds the graph (as resize does) and returns true; others apply from the next frame.
+  bool setParam(const std::string& pass, const std::string& param, const Json& value);
   // Starts over: history invalid and accumulation cleared on the next frame.
   void reset();
   // The camera of the next executed frame; the previous frame's camera is kept for motion
@@ -123,12 +200,16 @@ class Graph {
   Texture& texture(const std::string& passDotPort);
   Buffer& buffer(const std::string& passDotPort);
   RenderPass& pass(const std::string& name);
+  // The camera the next frame renders with.
+  const Camera& camera() const;
 
   // Graphviz DOT of the compiled graph (history edges dashed, culled passes grey).
   std::string dot() const;
 
  private:
   struct Impl;
+  void build();
+  void readTimings(bool wait);
   std::unique_ptr<Impl> impl_;
   GraphDesc desc_;
   std::vector<PassTiming> timings_;

@@ -48,7 +48,8 @@ class PassRegistry {
   // Loads every plugin (*.so) in a folder; returns how many were loaded.
   size_t loadPluginFolder(const std::filesystem::path& folder);
   // Folders searched by loadDefaultPlugins and for an unknown type: $GUIDEGRAPH_PLUGIN_PATH,
-  // then <exe>/../plugins and <exe>/../lib/guidegraph/plugins.
+  // then <exe>/../plugins and <exe>/../lib/guidegraph/plugins, then (in an installed tree)
+  // guidegraph/plugins beside libguidegraph.so.
   static std::vector<std::filesystem::path> defaultPluginFolders();
   void loadDefaultPlugins();
   // For an unregistered type, tries a plugin file named after it (as Falcor does).

@@ -84,7 +84,8 @@ ShaderReflection reflectSpirv(const std::vector<uint32_t>& spirv, const std::str
 // A pipeline whose descriptor bindings are set by shader variable name:
 //   program.set("input", texture); program.setConstants(params); then dispatch or draw.
 // Bound resources get the barriers their declared access (readonly / writeonly) needs before
-// each dispatch or draw. Descriptor sets come from pools recycled at Device::beginFrame().
+// each dispatch or draw. Descriptor sets come from pools recycled at Device::beginFrame(), one
+// set of pools per frame in flight.
 class ShaderProgram {
  public:
   virtual ~ShaderProgram();
@@ -129,12 +130,17 @@ class ShaderProgram {
   VkPipelineStageFlags2 pipelineStages_;
   VkDescriptorSetLayout setLayout_ = VK_NULL_HANDLE;
   VkSampler sampler_ = VK_NULL_HANDLE;
-  std::vector<VkDescriptorPool> pools_;
-  size_t currentPool_ = 0;
-  uint64_t frameSeen_ = ~0ull;
+  // One set of descriptor pools per frame in flight (Device::framesInFlight()): a frame's
+  // pools are reset when frame N + framesInFlight first uses the program.
+  struct PoolSet {
+    std::vector<VkDescriptorPool> pools;
+    size_t current = 0;
+    uint64_t frame = ~0ull;
+  };
+  std::vector<PoolSet> poolSets_;
   std::vector<uint8_t> constants_;
   std::vector<std::unique_ptr<Bound>> bound_;
-  void growPool();
+  void growPool(PoolSet& set);
   VkSampler sampler();
   size_t indexOf(const std::string& name, VkDescriptorType a, VkDescriptorType b) const;
 };

@@ -1,0 +1,296 @@
+// Spatiotemporal variance-guided filtering (Schied et al. 2017) of the path tracer's
+// demodulated diffuse and specular illumination, as five kinds of compute dispatch: pack the
+// surface (depth, depth gradient, normal), reproject and accumulate colour and luminance
+// moments, estimate variance (temporal, or spatial while the history is short), the a-trous
+// wavelet iterations, and remodulation with the albedos. The pass keeps its own history: last
+// frame's packed surface, moments and history length (double-buffered by frame parity) and
+// the colour fed back from one a-trous iteration. docs/svgf.md explains the choices.
+#include "SVGF/svgf.h"
+
+#include <algorithm>
+#include <memory>
+
+#include "guidegraph/device.h"
+#include "guidegraph/error.h"
+#include "guidegraph/registry.h"
+
+namespace guidegraph {
+namespace {
+
+// History lengths stop counting here (the blend factor is max(alpha, 1 / length), so any cap
+// above 1 / alpha behaves the same).
+constexpr float kMaxHistory = 64.0f;
+// Below this history length the variance is estimated spatially (the paper's 4 frames).
+constexpr float kMinTemporalHistory = 4.0f;
+
+class SVGF : public RenderPass {
+ public:
+  static ParamSchema schema() {
+    ParamSchema s;
+    s.addFloat("alphaColor", 0.2, 0.001, 1.0,
+               "temporal blend of the new colour into the history (exponential moving average; "
+               "a running mean while fewer than 1/alpha frames are accumulated)");
+    s.addFloat("alphaMoments", 0.2, 0.001, 1.0,
+               "temporal blend of the luminance moments that give the variance");
+    s.addInt("iterations", 5, 0, 10,
+             "a-trous wavelet iterations; iteration i spaces its 5x5 taps 2^i pixels apart");
+    s.addInt("feedbackTap", 1, 0, 10,
+             "the colour history is the output after this many a-trous iterations (the paper: "
+             "1; 0: the unfiltered temporal mean; capped at iterations)");
+    s.addFloat("phiColor", 10.0, 0.0, 1e9,
+               "luminance edge-stopping: weight exp(-abs(l(p) - l(q)) / (phiColor * stddev))");
+    s.addFloat("phiNormal", 128.0, 0.0, 1e4,
+               "normal edge-stopping: weight max(0, n(p) . n(q))^phiNormal (0: off)");
+    s.addFloat(
+        "phiDepth", 1.0, 0.0, 1e9,
+        "depth edge-stopping: weight exp(-abs(z(p) - z(q)) / (phiDepth * fwidth(z) * distance))");
+    return s;
+  }
+
+  ~SVGF() override { destroyQueries(); }
+
+  void reflect(Reflection& r) const override {
+    r.addInput("diffuseIllumination", "diffuse lighting divided by diffuseAlbedo")
+        .format(Format::RGBA32F);
+    r.addInput("specularIllumination", "specular lighting divided by specularAlbedo")
+        .format(Format::RGBA32F);
+    r.addInput("diffuseAlbedo", "albedo that remodulates the diffuse result")
+        .format(Format::RGBA16F);
+    r.addInput("specularAlbedo", "albedo that remodulates the specular result")
+        .format(Format::RGBA16F);
+    r.addInput("emissive", "emission seen by the camera, added unfiltered").format(Format::RGBA16F);
+    r.addInput("normW", "shading normal (edge-stopping, reprojection test)")
+        .format(Format::RGBA32F);
+    r.addInput("linearZ", "x: view depth (0: no surface), y: its screen-space derivative")
+        .format(Format::RG32F);
+    r.addInput("mvec", "motion vector: previous minus current position in UV units")
+        .format(Format::RG32F);
+    r.addInput("posW",
+               "world position, for this pixel's depth in the previous camera; without it the "
+               "depth test assumes depths did not change")
+        .format(Format::RGBA32F)
+        .optional();
+    r.addOutput("color", "filtered and remodulated radiance").format(Format::RGBA32F);
+    r.addOutput("variance",
+                "debug: filtered variance of diffuse (r) and specular (g) luminance, history "
+                "length (b)")
+        .format(Format::RGBA32F);
+
+    // Own history, double-buffered by frame parity where a stage reads last frame's copy
+    // while writing this frame's.
+    for (const char* n : {"surface0", "surface1"})
+      r.addInternal(n, "packed depth, depth gradient, normal").format(Format::RGBA32F).persistent();
+    for (const char* n : {"moments0", "moments1"}) {
+      r.addInternal(n, "luminance moments: diffuse m1 m2, specular m1 m2")
+          .format(Format::RGBA32F)
+          .persistent();
+    }
+    for (const char* n : {"historyLength0", "historyLength1"})
+      r.addInternal(n, "frames accumulated per pixel").format(Format::R32F).persistent();
+    r.addInternal("historyDiffuse", "diffuse colour fed back from the feedback tap")
+        .format(Format::RGBA32F)
+        .persistent();
+    r.addInternal("historySpecular", "specular colour fed back from the feedback tap")
+        .format(Format::RGBA32F)
+        .persistent();
+    // Ping-pong buffers of the filter chain: colour in rgb, variance in a.
+    for (const char* n : {"diffuseA", "specularA", "diffuseB", "specularB"})
+      r.addInternal(n, "illumination and variance (filter ping-pong)").format(Format::RGBA32F);
+  }
+
+  void compile(CompileContext& ctx) override {
+    device_ = &ctx.device;
+    auto program = [&](const char* file, const char* define) {
+      ShaderDefines d = ctx.defines;
+      if (define) d[define] = "1";
+      return std::make_unique<ComputeProgram>(ctx.device, ctx.shaders, std::string("SVGF/") + file,
+                                              d);
+    };
+    hasPosW_ = ctx.inputFormat("posW") != Format::Unknown;
+    pack_ = program("SvgfPack.comp", nullptr);
+    reproject_ = program("SvgfReproject.comp", hasPosW_ ? "HAS_POSW" : nullptr);
+    variance_ = program("SvgfVariance.comp", nullptr);
+    varianceFeedback_ = program("SvgfVariance.comp", "FEEDBACK");
+    atrous_ = program("SvgfAtrous.comp", nullptr);
+    atrousFeedback_ = program("SvgfAtrous.comp", "FEEDBACK");
+    modulate_ = program("SvgfModulate.comp", nullptr);
+
+    destroyQueries();
+    uint32_t iterations = uint32_t(params().getInt("iterations"));
+    stageNames_ = {"pack", "reproject", "variance"};
+    for (uint32_t i = 0; i < iterations; ++i) stageNames_.push_back("atrous" + std::to_string(i));
+    stageNames_.push_back("modulate");
+    if (ctx.device.timestampPeriodNs() > 0) {
+      VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+      info.queryType = VK_QUERY_TYPE_TIMESTAMP;
+      info.queryCount = uint32_t(stageNames_.size() + 1);
+      vkCheck(vkCreateQueryPool(ctx.device.handle(), &info, nullptr, &queries_),
+              "vkCreateQueryPool");
+    }
+    stampsWritten_ = false;
+    historyValid_ = false;
+    parity_ = 0;
+  }
+
+  void reset() override { historyValid_ = false; }
+
+  void execute(ExecuteContext& ctx) override {
+    if (ctx.resetRequested()) historyValid_ = false;
+    uint32_t w = ctx.width, h = ctx.height;
+    uint32_t iterations = uint32_t(params().getInt("iterations"));
+    uint32_t feedbackTap = std::min(uint32_t(params().getInt("feedbackTap")), iterations);
+    float phiColor = params().getFloat("phiColor"), phiNormal = params().getFloat("phiNormal"),
+          phiDepth = params().getFloat("phiDepth");
+    std::string cur = std::to_string(parity_), prev = std::to_string(1 - parity_);
+    Texture& surface = ctx.texture("surface" + cur);
+    Texture& lengthCur = ctx.texture("historyLength" + cur);
+    Texture& momentsCur = ctx.texture("moments" + cur);
+    Texture* ping[2] = {&ctx.texture("diffuseA"), &ctx.texture("specularA")};
+    Texture* pong[2] = {&ctx.texture("diffuseB"), &ctx.texture("specularB")};
+
+    uint32_t stamp = 0;
+    if (queries_) {
+      vkCmdResetQueryPool(ctx.cmd, queries_, 0, uint32_t(stageNames_.size() + 1));
+      writeStamp(ctx, stamp++);
+    }
+
+    pack_->set("linearZ", ctx.texture("linearZ"));
+    pack_->set("normW", ctx.texture("normW"));
+    pack_->set("packedOut", surface);
+    pack_->dispatch(ctx.cmd, w, h);
+    writeStamp(ctx, stamp++);
+
+    struct {
+      float alphaColor, alphaMoments, maxHistory;
+      uint32_t historyValid;
+    } reprojectConstants{params().getFloat("alphaColor"), params().getFloat("alphaMoments"),
+                         kMaxHistory, historyValid_ ? 1u : 0u};
+    reproject_->setConstants(reprojectConstants);
+    reproject_->set("diffuseIn", ctx.texture("diffuseIllumination"));
+    reproject_->set("specularIn", ctx.texture("specularIllumination"));
+    reproject_->set("mvec", ctx.texture("mvec"));
+    reproject_->set("surfaceCur", surface);
+    reproject_->set("surfacePrev", ctx.texture("surface" + prev));
+    reproject_->set("historyDiffuse", ctx.texture("historyDiffuse"));
+    reproject_->set("historySpecular", ctx.texture("historySpecular"));
+    reproject_->set("momentsPrev", ctx.texture("moments" + prev));
+    reproject_->set("lengthPrev", ctx.texture("historyLength" + prev));
+    reproject_->set("diffuseOut", *ping[0]);
+    reproject_->set("specularOut", *ping[1]);
+    reproject_->set("momentsOut", momentsCur);
+    reproject_->set("lengthOut", lengthCur);
+    if (hasPosW_) {
+      reproject_->set("posW", ctx.texture("posW"));
+      reproject_->set("frameData", *ctx.frameData);
+    }
+    reproject_->dispatch(ctx.cmd, w, h);
+    writeStamp(ctx, stamp++);
+
+    struct {
+      float phiColor, phiNormal, phiDepth, minHistory;
+    } varianceConstants{phiColor, phiNormal, phiDepth, kMinTemporalHistory};
+    ComputeProgram& variance = feedbackTap == 0 ? *varianceFeedback_ : *variance_;
+    variance.setConstants(varianceConstants);
+    variance.set("diffuseIn", *ping[0]);
+    variance.set("specularIn", *ping[1]);
+    variance.set("moments", momentsCur);
+    variance.set("historyLength", lengthCur);
+    variance.set("surface", surface);
+    variance.set("diffuseOut", *pong[0]);
+    variance.set("specularOut", *pong[1]);
+    if (feedbackTap == 0) setHistory(ctx, variance);
+    variance.dispatch(ctx.cmd, w, h);
+    writeStamp(ctx, stamp++);
+    std::swap(ping, pong);  // ping: the latest result
+
+    for (uint32_t i = 0; i < iterations; ++i) {
+      bool feedback = i + 1 == feedbackTap;
+      ComputeProgram& atrous = feedback ? *atrousFeedback_ : *atrous_;
+      struct {
+        float phiColor, phiNormal, phiDepth;
+        int32_t stepSize;
+      } atrousConstants{phiColor, phiNormal, phiDepth, int32_t(1u << i)};
+      atrous.setConstants(atrousConstants);
+      atrous.set("diffuseIn", *ping[0]);
+      atrous.set("specularIn", *ping[1]);
+      atrous.set("surface", surface);
+      atrous.set("diffuseOut", *pong[0]);
+      atrous.set("specularOut", *pong[1]);
+      if (feedback) setHistory(ctx, atrous);
+      atrous.dispatch(ctx.cmd, w, h);
+      writeStamp(ctx, stamp++);
+      std::swap(ping, pong);
+    }
+
+    modulate_->set("diffuseIn", *ping[0]);
+    modulate_->set("specularIn", *ping[1]);
+    modulate_->set("diffuseAlbedo", ctx.texture("diffuseAlbedo"));
+    modulate_->set("specularAlbedo", ctx.texture("specularAlbedo"));
+    modulate_->set("emissive", ctx.texture("emissive"));
+    modulate_->set("historyLength", lengthCur);
+    modulate_->set("colorOut", ctx.texture("color"));
+    modulate_->set("varianceOut", ctx.texture("variance"));
+    modulate_->dispatch(ctx.cmd, w, h);
+    writeStamp(ctx, stamp++);
+
+    stampsWritten_ = queries_ != VK_NULL_HANDLE;
+    historyValid_ = true;
+    parity_ = 1 - parity_;
+  }
+
+  std::vector<SvgfStageTiming> stageTimings() const {
+    std::vector<SvgfStageTiming> out;
+    if (!stampsWritten_ || !device_) return out;
+    std::vector<uint64_t> stamps(stageNames_.size() + 1);
+    vkCheck(vkGetQueryPoolResults(device_->handle(), queries_, 0, uint32_t(stamps.size()),
+                                  stamps.size() * sizeof(uint64_t), stamps.data(), sizeof(uint64_t),
+                                  VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
+            "vkGetQueryPoolResults");
+    double toMs = device_->timestampPeriodNs() * 1e-6;
+    for (size_t i = 0; i < stageNames_.size(); ++i)
+      out.push_back({stageNames_[i], double(stamps[i + 1] - stamps[i]) * toMs});
+    return out;
+  }
+
+ private:
+  void setHistory(ExecuteContext& ctx, ComputeProgram& program) {
+    program.set("historyDiffuse", ctx.texture("historyDiffuse"));
+    program.set("historySpecular", ctx.texture("historySpecular"));
+  }
+
+  void writeStamp(ExecuteContext& ctx, uint32_t index) {
+    if (!queries_) return;
+    vkCmdWriteTimestamp2(ctx.cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, queries_, index);
+  }
+
+  void destroyQueries() {
+    if (queries_ && device_) vkDestroyQueryPool(device_->handle(), queries_, nullptr);
+    queries_ = VK_NULL_HANDLE;
+  }
+
+  Device* device_ = nullptr;
+  bool hasPosW_ = false;
+  bool historyValid_ = false;
+  bool stampsWritten_ = false;
+  uint32_t parity_ = 0;
+  VkQueryPool queries_ = VK_NULL_HANDLE;
+  std::vector<std::string> stageNames_;
+  std::unique_ptr<ComputeProgram> pack_, reproject_, variance_, varianceFeedback_, atrous_,
+      atrousFeedback_, modulate_;
+};
+
+}  // namespace
+
+std::vector<SvgfStageTiming> svgfStageTimings(RenderPass& pass) {
+  auto* svgf = dynamic_cast<SVGF*>(&pass);
+  if (!svgf) throw Error("pass '" + pass.name() + "' is " + pass.type() + ", not SVGF");
+  return svgf->stageTimings();
+}
+
+void registerSVGF(PassRegistry& registry) {
+  registry.add<SVGF>("SVGF",
+                     "Spatiotemporal variance-guided filtering (Schied et al. 2017) of demodulated "
+                     "diffuse and specular illumination, remodulated with the albedos.");
+}
+
+}  // namespace guidegraph

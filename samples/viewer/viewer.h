@@ -1,0 +1,146 @@
+// guidegraph's interactive viewer (docs/viewer.md): a GLFW window with a Vulkan swapchain that
+// presents any marked output of a running graph, with a Dear ImGui panel for outputs, pass
+// parameters, timings and graphs, and fly / orbit / path cameras.
+//
+// The viewer is itself a host of the embedding API (docs/embedding.md): it creates the Vulkan
+// instance with GLFW's surface extensions and the device with a swapchain, lets guidegraph
+// adopt them, and records each graph frame into its own command buffers with two frames in
+// flight. Every UI action is a public member function, so tests drive the same code paths.
+#pragma once
+
+#include <chrono>
+#include <deque>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "guidegraph/graph.h"
+#include "guidegraph/scene.h"
+
+struct GLFWwindow;
+
+namespace guidegraph {
+
+class Device;
+class GpuScene;
+class PassRegistry;
+class ShaderLibrary;
+
+namespace viewer {
+
+struct ViewerOptions {
+  std::filesystem::path scene;
+  std::filesystem::path graph;
+  uint32_t width = 960;
+  uint32_t height = 540;
+  bool validation = false;
+  bool ui = true;      // draw the ImGui panel
+  bool vsync = false;  // FIFO presentation; otherwise the fastest mode the surface has
+};
+
+enum class CameraMode { Fly, Orbit, Path };
+
+class Viewer {
+ public:
+  explicit Viewer(const ViewerOptions& options);
+  ~Viewer();
+  Viewer(const Viewer&) = delete;
+  Viewer& operator=(const Viewer&) = delete;
+
+  // Polls events, applies input, renders one graph frame and presents it. Returns false once
+  // the window was asked to close.
+  bool frame();
+  // Runs frame() until the window closes.
+  void run();
+
+  // ---- UI actions: the panel and the keys call exactly these.
+  // Displays one of the graph's marked outputs ("pass.port"); throws for anything else.
+  void selectOutput(const std::string& passDotPort);
+  // Sets a pass parameter (Graph::setParam); restarts accumulation and history.
+  void setParam(const std::string& pass, const std::string& param, const Json& value);
+  // Restarts accumulation and history (Graph::reset).
+  void resetAccumulation();
+  // Replaces the running graph; keeps the camera and, if the new graph has it, the output.
+  void switchGraph(const std::filesystem::path& graph);
+  // The graph and swapchain take this size (the window's framebuffer-size callback calls it).
+  void resize(uint32_t width, uint32_t height);
+  // Asks the window system for a new window size; the framebuffer-size callback then resizes
+  // at the next frame(), as when the user drags the window's border.
+  void requestWindowSize(uint32_t width, uint32_t height);
+  void setCameraMode(CameraMode mode);
+  void setCameraSpeed(float metresPerSecond) { speed_ = metresPerSecond; }
+  void setCamera(const Camera& camera);
+  // Writes the displayed output as <stem>.exr (linear floats) and <stem>.png.
+  void screenshot(const std::filesystem::path& stem);
+  // Copies the next presented image (the displayed output as the window shows it, without the
+  // panel) to the host: RGBA floats in [0, 1], rows top first. Renders one frame.
+  std::vector<float> capturePresented();
+  void setUiVisible(bool visible) { ui_ = visible; }
+
+  // ---- State.
+  Graph& graph() { return *graph_; }
+  Device& device() { return *device_; }
+  const std::string& displayedOutput() const { return displayed_; }
+  // Marked outputs that can be displayed (float and unorm textures).
+  std::vector<std::string> displayableOutputs();
+  // The stock graphs found beside the starting graph: pt, pg, pt_svgf, pg_svgf.
+  const std::vector<std::filesystem::path>& availableGraphs() const { return graphs_; }
+  const std::filesystem::path& graphFile() const { return graphFile_; }
+  uint64_t framesPresented() const { return presented_; }
+  CameraMode cameraMode() const { return mode_; }
+  const Camera& camera() const { return camera_; }
+  // Wall-clock time between the last two presented frames and its running average.
+  double cpuFrameMs() const { return cpuFrameMs_; }
+  double averageFrameMs() const { return averageFrameMs_; }
+  uint32_t width() const { return width_; }
+  uint32_t height() const { return height_; }
+  GLFWwindow* window() const { return window_; }
+
+ private:
+  struct Vulkan;
+  void createVulkan();
+  void createSwapchain();
+  void destroySwapchain();
+  void createUi();
+  void loadGraph(const std::filesystem::path& file);
+  void drawUi();
+  void updateCamera(float seconds);
+  void waitIdle();
+  void record(uint32_t imageIndex, bool capture);
+
+  ViewerOptions options_;
+  GLFWwindow* window_ = nullptr;
+  std::unique_ptr<Vulkan> vk_;
+  std::unique_ptr<Device> device_;
+  std::unique_ptr<PassRegistry> registry_;
+  std::unique_ptr<ShaderLibrary> shaders_;
+  std::shared_ptr<Scene> scene_;
+  std::unique_ptr<GpuScene> gpuScene_;
+  std::unique_ptr<Graph> graph_;
+  std::filesystem::path graphFile_;
+  std::vector<std::filesystem::path> graphs_;
+  std::string displayed_;
+  uint32_t width_ = 0, height_ = 0;
+  bool ui_ = true;
+  bool resizePending_ = false;
+  uint64_t presented_ = 0;
+  // Camera.
+  CameraMode mode_ = CameraMode::Fly;
+  Camera camera_;
+  float speed_ = 1.0f;
+  float yaw_ = 0.0f, pitch_ = 0.0f, orbitDistance_ = 1.0f;
+  glm::vec3 orbitTarget_{0.0f};
+  double lastX_ = 0.0, lastY_ = 0.0;
+  bool dragging_ = false;
+  bool zoomed_ = false;
+  float pathTime_ = 0.0f;
+  // Timing.
+  std::chrono::steady_clock::time_point last_;
+  double cpuFrameMs_ = 0.0, averageFrameMs_ = 0.0;
+  std::deque<std::vector<PassTiming>> timingHistory_;
+  std::string status_;
+};
+
+}  // namespace viewer
+}  // namespace guidegraph
