@@ -22,6 +22,8 @@ guidegraph_add_pass(GBuffer GBuffer/GBuffer.cpp)
 guidegraph_add_pass(GuidedPathTrace GuidedPathTrace/GuidedPathTrace.cpp)
 guidegraph_add_pass(ImageLoader ImageLoader/ImageLoader.cpp)
 guidegraph_add_pass(ErrorMeasure ErrorMeasure/ErrorMeasure.cpp)
+guidegraph_add_pass(Reproject Reproject/Reproject.cpp)
+guidegraph_add_pass(MixtureTrain MixtureTrain/MixtureTrain.cpp)
 
 # Every pass, for hosts that link them all: registerAllPasses(registry).
 get_property(_passes GLOBAL PROPERTY GUIDEGRAPH_PASSES)

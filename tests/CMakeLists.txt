@@ -16,6 +16,7 @@ add_executable(guidegraph_tests
   reference_cache_test.cpp
   harness.cpp
   sampling_test.cpp
+  guiding_test.cpp
   error_measure_test.cpp
   flip_reference_test.cpp
   scene/bvh_tests.cpp

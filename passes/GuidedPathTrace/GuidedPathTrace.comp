@@ -3,8 +3,10 @@
 // and MIS (power heuristic), Russian roulette, and the first bounce's VPL for guiding.
 #include "common/brdf.glsl"
 #include "common/frame.glsl"
+#include "common/guiding.glsl"
 #include "common/random.glsl"
 #include "common/scene_lights.glsl"
+#include "common/vpl.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -20,21 +22,18 @@ layout(binding = 8, rgba32f) uniform writeonly image2D specularIlluminationOut;
 layout(binding = 9, rgba16f) uniform writeonly image2D diffuseAlbedoOut;
 layout(binding = 10, rgba16f) uniform writeonly image2D specularAlbedoOut;
 
-// Π: per pixel, the first bounce's next hit y and the radiance Li arriving from it.
-struct Vpl {
-  vec4 positionPdf;      // y (or the direction for an escaped ray), w: pdf of the sample
-  vec4 radianceFlags;    // Li, w: flags (uint bits) VPL_*
-};
-const uint VPL_VALID = 1u;
-const uint VPL_BRDF_SAMPLED = 2u;
-const uint VPL_ESCAPED = 4u;
 layout(binding = 11, std430) writeonly buffer Vpls { Vpl v[]; } vpls;
+#ifdef GUIDED_FIRST_BOUNCE
+// Γ, reprojected into this frame (nearest texel: the pixel's own).
+layout(binding = 12, rgba32f) uniform readonly image2D mixtureMoments;
+layout(binding = 13, rgba32f) uniform readonly image2D mixtureState;
+#endif
 
 layout(push_constant) uniform Constants {
   uint maxBounces;      // surface interactions after the first hit
   uint rouletteDepth;   // bounces before Russian roulette may end a path
   float clampRadiance;  // 0: off
-  uint pad;
+  float guidingMinRoughness;  // below it the first bounce samples the BRDF only
 } pc;
 
 BrdfParams brdfOf(vec3 baseColor, float metallic, float specular, float roughness) {
@@ -52,10 +51,25 @@ vec3 offsetOrigin(vec3 p, vec3 ng, vec3 dir) {
   return p + ng * (dot(ng, dir) > 0.0 ? 1.0 : -1.0) * kRayEpsilon * scale;
 }
 
-// Direct light at a surface by one light sample, MIS-weighted against BSDF sampling.
+// The density with which a direction is sampled at a surface: the guided mixture's where a
+// lobe is in use (weight > 0), else the BRDF's.
+float scatterPdf(GuidingLobe lobe, BrdfParams m, vec3 woLocal, vec3 wiLocal) {
+  return lobe.weight > 0.0 ? guidedMixturePdf(lobe, m, woLocal, wiLocal)
+                           : brdfPdf(m, woLocal, wiLocal);
+}
+
+GuidingLobe noLobe() {
+  GuidingLobe lobe;
+  lobe.mean = vec2(0.5);
+  lobe.covariance = vec3(1.0, 0.0, 1.0);
+  lobe.weight = 0.0;
+  return lobe;
+}
+
+// Direct light at a surface by one light sample, MIS-weighted against the scattering strategy.
 // Returns f cos Le / pdf (times the MIS weight); diffuse and specular parts separately.
-void directLight(Surface s, BrdfParams m, vec3 woLocal, vec3 t, vec3 b, inout Rng rng,
-                 out vec3 diffuse, out vec3 specular) {
+void directLight(Surface s, BrdfParams m, GuidingLobe lobe, vec3 woLocal, vec3 t, vec3 b,
+                 inout Rng rng, out vec3 diffuse, out vec3 specular) {
   diffuse = vec3(0.0);
   specular = vec3(0.0);
   vec4 u = vec4(rngNext(rng), rngNext(rng), rngNext(rng), rngNext(rng));
@@ -69,7 +83,7 @@ void directLight(Surface s, BrdfParams m, vec3 woLocal, vec3 t, vec3 b, inout Rn
   vec3 origin = offsetOrigin(s.position, s.geometricNormal, ls.direction);
   float tMax = ls.distance == kInfinity ? kInfinity : ls.distance * (1.0 - 1e-3);
   if (occluded(origin, ls.direction, tMax)) return;
-  float weight = ls.delta ? 1.0 : powerHeuristic(ls.pdf, brdfPdf(m, woLocal, wiLocal));
+  float weight = ls.delta ? 1.0 : powerHeuristic(ls.pdf, scatterPdf(lobe, m, woLocal, wiLocal));
   vec3 scale = ls.radiance * (weight / ls.pdf);
   diffuse = fd * scale;
   specular = fs * scale;
@@ -94,6 +108,7 @@ void main() {
   Vpl vpl;
   vpl.positionPdf = vec4(0.0);
   vpl.radianceFlags = vec4(0.0);
+  vpl.normalPdf = vec4(0.0);
 
   vec4 position = imageLoad(posW, pixel);
   if (position.w == 0.0) {
@@ -132,20 +147,37 @@ void main() {
   vec3 woLocal = toLocal(-viewDir, t, b, s.shadingNormal);
   woLocal = normalize(vec3(woLocal.xy, max(woLocal.z, 1e-4)));
 
+  // The first bounce's strategy: the learned mixture once this pixel's state has trained an
+  // epoch and the material is rough enough for a square Gaussian to describe, else the BRDF.
+  GuidingLobe lobe = noLobe();
+#ifdef GUIDED_FIRST_BOUNCE
+  GuidingState state = GuidingState(imageLoad(mixtureMoments, pixel), imageLoad(mixtureState, pixel));
+  if (guidingStateFinite(state) && state.extra.z >= 1.0 && m.roughness >= pc.guidingMinRoughness) {
+    lobe = lobeOf(state);
+  }
+#endif
+
   // Next-event estimation at the first hit.
   {
     vec3 d, sp;
-    directLight(s, m, woLocal, t, b, rng, d, sp);
+    directLight(s, m, lobe, woLocal, t, b, rng, d, sp);
     diffuseLight += clampContribution(d);
     specularLight += clampContribution(sp);
   }
 
-  // The first bounce: BRDF sampling (the guided mixture replaces this in guided mode).
   vec3 u3 = vec3(rngNext(rng), rngNext(rng), rngNext(rng));
   vec3 wiLocal;
   float pdf;
-  vec3 weight;
-  bool sampled = brdfSample(m, woLocal, u3, wiLocal, pdf, weight);
+  bool brdfSampled = true;
+  bool sampled;
+  if (lobe.weight > 0.0) {
+    bool guided;
+    sampled = sampleGuidedMixture(lobe, m, woLocal, u3, wiLocal, pdf, guided);
+    brdfSampled = !guided;
+  } else {
+    vec3 weight;
+    sampled = brdfSample(m, woLocal, u3, wiLocal, pdf, weight);
+  }
   vec3 firstDiffuseWeight = vec3(0.0), firstSpecularWeight = vec3(0.0);
   if (sampled && pdf > 0.0) {
     vec3 fd, fs;
@@ -165,8 +197,9 @@ void main() {
   float previousPdf = pdf;
   vec3 origin = offsetOrigin(s.position, s.geometricNormal, direction);
   if (alive) {
-    vpl.positionPdf.w = pdf;
-    uint flags = VPL_VALID | VPL_BRDF_SAMPLED;
+    vpl.positionPdf.w = lobe.weight > 0.0 ? brdfPdf(m, woLocal, wiLocal) : pdf;
+    vpl.normalPdf.w = pdf;
+    uint flags = VPL_VALID | (brdfSampled ? VPL_BRDF_SAMPLED : 0u);
     for (uint bounce = 0u; bounce < pc.maxBounces; ++bounce) {
       Hit hit;
       bool hitSomething = traceScene(origin, direction, kInfinity, false, hit);
@@ -190,7 +223,10 @@ void main() {
           misWeight = powerHeuristic(previousPdf, emissiveLightPdf(hit.triangle, hit.t * hit.t, cosLight));
         }
 #endif
-        if (bounce == 0u) vpl.positionPdf.xyz = hs.position;
+        if (bounce == 0u) {
+          vpl.positionPdf.xyz = hs.position;
+          vpl.normalPdf.xyz = hs.geometricNormal;
+        }
       }
       vec3 toPixel = clampContribution(beta * arriving * misWeight);
       li += bounce == 0u ? arriving : toPixel;
@@ -204,7 +240,7 @@ void main() {
       vec3 hwo = normalize(vec3(toLocal(-direction, ht, hb, hs.shadingNormal).xy,
                                 max(dot(-direction, hs.shadingNormal), 1e-4)));
       vec3 d, sp;
-      directLight(hs, hm, hwo, ht, hb, rng, d, sp);
+      directLight(hs, hm, noLobe(), hwo, ht, hb, rng, d, sp);
       vec3 direct = clampContribution(beta * (d + sp));
       li += direct;
       diffuseLight += clampContribution(firstDiffuseWeight * direct);

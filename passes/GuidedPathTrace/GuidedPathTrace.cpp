@@ -10,8 +10,8 @@
 namespace guidegraph {
 namespace {
 
-// Bytes of one VPL (two vec4: position + pdf, radiance + flags).
-constexpr uint64_t kVplBytes = 32;
+// Bytes of one VPL (common/vpl.glsl: three vec4).
+constexpr uint64_t kVplBytes = 48;
 
 class GuidedPathTrace : public RenderPass {
  public:
@@ -23,6 +23,8 @@ class GuidedPathTrace : public RenderPass {
     s.addInt("rouletteDepth", 3, 1, 64, "bounces before Russian roulette may end a path");
     s.addFloat("clamp", 0.0, 0.0, 1e9,
                "clamp each contribution's largest channel (0: off; biased)");
+    s.addFloat("guidingMinRoughness", 0.05, 0.0, 1.0,
+               "materials smoother than this sample the BRDF only at the first bounce");
     return s;
   }
 
@@ -43,24 +45,29 @@ class GuidedPathTrace : public RenderPass {
         .format(Format::RGBA16F);
     r.addOutputBuffer("vpl", "per pixel: first bounce's next hit, its radiance, strategy and pdf")
         .bytesPerPixel(kVplBytes);
+    // Read only when guiding: unguided, the mixture passes feeding them are culled.
+    bool guiding = params().getBool("guiding");
+    r.addInput("mixtureMoments", "reprojected guiding moments E[X], E[Y], E[X^2], E[Y^2]")
+        .format(Format::RGBA32F)
+        .ignored(!guiding);
+    r.addInput("mixtureState", "reprojected guiding E[XY], pi, k").format(Format::RGBA32F).ignored(!guiding);
   }
 
   void compile(CompileContext& ctx) override {
     if (!ctx.scene) throw Error("GuidedPathTrace needs a scene (render with --scene)");
-    if (params().getBool("guiding")) {
-      throw Error("\"guiding\": true needs the mixture passes, which are not built yet");
-    }
-    program_ = std::make_unique<ComputeProgram>(
-        ctx.device, ctx.shaders, "GuidedPathTrace/GuidedPathTrace.comp", ctx.defines);
+    ShaderDefines defines = ctx.defines;
+    if (params().getBool("guiding")) defines["GUIDED_FIRST_BOUNCE"] = "1";
+    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
+                                                "GuidedPathTrace/GuidedPathTrace.comp", defines);
   }
 
   void execute(ExecuteContext& ctx) override {
     struct {
       uint32_t maxBounces, rouletteDepth;
       float clampRadiance;
-      uint32_t pad;
+      float guidingMinRoughness;
     } constants{uint32_t(params().getInt("maxBounces")), uint32_t(params().getInt("rouletteDepth")),
-                params().getFloat("clamp"), 0};
+                params().getFloat("clamp"), params().getFloat("guidingMinRoughness")};
     program_->setConstants(constants);
     ctx.scene->bind(*program_);
     program_->set("frameData", *ctx.frameData);
@@ -76,6 +83,10 @@ class GuidedPathTrace : public RenderPass {
     program_->set("diffuseAlbedoOut", ctx.texture("diffuseAlbedo"));
     program_->set("specularAlbedoOut", ctx.texture("specularAlbedo"));
     program_->set("vpls", ctx.buffer("vpl"));
+    if (params().getBool("guiding")) {
+      program_->set("mixtureMoments", ctx.texture("mixtureMoments"));
+      program_->set("mixtureState", ctx.texture("mixtureState"));
+    }
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
   }
 

@@ -162,10 +162,16 @@ GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
     moments += wp * vec4(x[i], x[i] * x[i]);
     momentXY += wp * x[i].x * x[i].y;
   }
-  if (!(gaussian > 0.0)) return state;
   GuidingState next;
-  next.moments = moments / gaussian;
-  next.extra = vec4(momentXY / gaussian, untrained ? pi : gaussian / total, 0.0, 0.0);
+  if (gaussian > 0.0) {
+    next.moments = moments / gaussian;
+    next.extra = vec4(momentXY / gaussian, untrained ? pi : gaussian / total, 0.0, 0.0);
+  } else {
+    // The lobe explains none of the samples: EM's pi goes to 0 and the moments have no new
+    // estimate, so they keep theirs. Without this a too-narrow lobe could never recover.
+    next.moments = state.moments;
+    next.extra = vec4(state.extra.x, 0.0, 0.0, 0.0);
+  }
   float k = state.extra.z;
   float alpha = pow(0.7, k);
   GuidingState blended;
@@ -175,6 +181,95 @@ GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
   blended.extra.z = min(k + 1.0, kMax);
   blended.extra.w = 0.0;
   return guidingStateFinite(blended) ? blended : state;
+}
+
+// ---- Moving Γ between hemisphere frames (Reproject) -----------------------------------------
+// The frame of a normal is deterministic (orthonormalBasis), so a state is tied to the normal
+// it was learned under. Under another normal the same world directions land elsewhere in the
+// square: the mean moves with the directions and the covariance with the map's Jacobian,
+// Σ' = J Σ Jᵀ, so a lobe aimed at a fixed world direction stays aimed at it.
+
+// A square point of one frame (t, b, n) as a square point of another; false when the direction
+// lies below the other hemisphere.
+bool squareToOtherFrame(vec2 x, mat3 fromFrame, mat3 toFrame, out vec2 y) {
+  vec3 world = fromFrame * squareToHemisphereEqualArea(x);
+  vec3 local = transpose(toFrame) * world;
+  y = hemisphereToSquareEqualArea(local);
+  return local.z > 0.0;
+}
+
+mat3 hemisphereFrame(vec3 n) {
+  vec3 t, b;
+  orthonormalBasis(n, t, b);
+  return mat3(t, b, n);
+}
+
+// The covariance the moments describe, before any regularisation (xx, xy, yy).
+vec3 momentCovariance(GuidingState s) {
+  vec2 mean = s.moments.xy;
+  return vec3(max(s.moments.z - mean.x * mean.x, 0.0), s.extra.x - mean.x * mean.y,
+              max(s.moments.w - mean.y * mean.y, 0.0));
+}
+
+GuidingState stateFromLobe(vec2 mean, vec3 covariance, vec4 extra) {
+  GuidingState s;
+  s.moments = vec4(mean, covariance.x + mean.x * mean.x, covariance.z + mean.y * mean.y);
+  s.extra = vec4(covariance.y + mean.x * mean.y, extra.yzw);
+  return s;
+}
+
+// Re-expresses a state learned under `oldNormal` in the frame of `newNormal`. The mean is
+// mapped exactly (its world direction is kept); the covariance by the unscented transform:
+// the four sigma points mu ± sqrt(2) L e_i (L the Cholesky factor) mapped into the new square,
+// their spread around the new mean. A Jacobian at the mean would be exact for small lobes but
+// the concentric map has kinks on the square's diagonals, and sigma points a lobe's size
+// apart average over them. Returns false (and the state unchanged) when the mean points below
+// the new hemisphere or the result is not finite; the caller then starts a new history.
+bool guidingChangeFrame(inout GuidingState s, vec3 oldNormal, vec3 newNormal) {
+  mat3 fromFrame = hemisphereFrame(oldNormal);
+  mat3 toFrame = hemisphereFrame(newNormal);
+  vec2 mean = clamp(s.moments.xy, 0.0, 1.0);
+  vec2 newMean;
+  if (!squareToOtherFrame(mean, fromFrame, toFrame, newMean)) return false;
+  vec3 c = momentCovariance(s);
+  float l11 = sqrt(c.x);
+  float l21 = l11 > 0.0 ? c.y / l11 : 0.0;
+  float l22 = sqrt(max(c.z - l21 * l21, 0.0));
+  vec2 axes[2] = vec2[2](SQRT_TWO * vec2(l11, l21), SQRT_TWO * vec2(0.0, l22));
+  vec3 moved = vec3(0.0);  // xx, xy, yy
+  for (int i = 0; i < 4; ++i) {
+    vec2 point = clamp(mean + ((i & 1) == 0 ? 1.0 : -1.0) * axes[i >> 1], 0.0, 1.0);
+    vec2 mapped;
+    // A sigma point below the new horizon adds no spread (the part of the lobe that remains
+    // above it is what matters).
+    if (!squareToOtherFrame(point, fromFrame, toFrame, mapped)) continue;
+    vec2 d = mapped - newMean;
+    moved += 0.25 * vec3(d.x * d.x, d.x * d.y, d.y * d.y);
+  }
+  // A unit-square lobe never needs more spread than a uniform one (variance 1/12) has.
+  float xx = min(moved.x, 0.25), yy = min(moved.z, 0.25);
+  float limit = sqrt(xx * yy);
+  vec3 newCovariance = vec3(xx, clamp(moved.y, -limit, limit), yy);
+  GuidingState next = stateFromLobe(newMean, newCovariance, s.extra);
+  if (!guidingStateFinite(next)) return false;
+  s = next;
+  return true;
+}
+
+// ---- Training samples from VPLs (MixtureTrain) ---------------------------------------------
+// The solid-angle density at x of the direction toward y, for a direction that was generated
+// at `source` with solid-angle density `sourcePdf`: the density per unit area at y is
+// sourcePdf |cos θ'| / d'², and back to solid angle at x it gains d² / |cos θ| (θ, θ' the
+// angles at y to x and to the source). Returns 0 where the conversion is undefined.
+float retargetedPdf(float sourcePdf, vec3 source, vec3 x, vec3 y, vec3 yNormal) {
+  vec3 toSource = source - y, toX = x - y;
+  float d2Source = dot(toSource, toSource), d2X = dot(toX, toX);
+  if (!(d2Source > 0.0) || !(d2X > 0.0)) return 0.0;
+  float cosSource = abs(dot(yNormal, toSource)) * inversesqrt(d2Source);
+  float cosX = abs(dot(yNormal, toX)) * inversesqrt(d2X);
+  if (!(cosX > 1e-4)) return 0.0;
+  float pdf = sourcePdf * (cosSource / d2Source) * (d2X / cosX);
+  return isFiniteFloat(pdf) ? pdf : 0.0;
 }
 
 #endif

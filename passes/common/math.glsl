@@ -8,6 +8,7 @@ const float INV_PI = 0.31830988618379067154;
 const float INV_TWO_PI = 0.15915494309189533577;
 const float PI_OVER_2 = 1.57079632679489661923;
 const float PI_OVER_4 = 0.78539816339744830962;
+const float SQRT_TWO = 1.41421356237309504880;
 
 // A right-handed frame (t, b, n) around the unit vector n (Duff et al. 2017, "Building an
 // Orthonormal Basis, Revisited"). Branchless apart from the sign, and a pure function of n, so

@@ -277,14 +277,17 @@ void Graph::Impl::cull(const GraphDesc& desc) {
     // A history edge makes its producer needed too: the consumer reads its last value.
     for (const auto* list : {&desc.edges, &desc.history}) {
       for (const auto& e : *list) {
-        if (e.toPass == nodes[i].desc.name) work.push_back(index(e.fromPass));
+        if (e.toPass != nodes[i].desc.name) continue;
+        const PortDesc* port = nodes[i].reflection.find(e.toPort);
+        if (port && port->ignored) continue;
+        work.push_back(index(e.fromPass));
       }
     }
   }
   for (Node& n : nodes) {
     if (!n.alive) continue;
     for (const PortDesc& p : n.reflection.ports()) {
-      if (p.direction != PortDirection::Input || p.optional) continue;
+      if (p.direction != PortDirection::Input || p.optional || p.ignored) continue;
       bool connected = false;
       for (const auto* list : {&desc.edges, &desc.history}) {
         for (const auto& e : *list)
@@ -358,7 +361,12 @@ void Graph::Impl::sort(const GraphDesc& desc) {
 void Graph::Impl::createResources(const GraphDesc& desc) {
   std::set<std::string> marked, historySources;
   for (const auto& o : desc.outputs) marked.insert(o.pass + "." + o.port);
-  for (const auto& e : desc.history) historySources.insert(e.fromPass + "." + e.fromPort);
+  for (const auto& e : desc.history) {
+    // Only a consumer that runs needs the previous frame's copy.
+    for (const Node& n : nodes) {
+      if (n.desc.name == e.toPass && n.alive) historySources.insert(e.fromPass + "." + e.fromPort);
+    }
+  }
 
   for (size_t idx : order) {
     Node& n = nodes[idx];
@@ -390,7 +398,9 @@ void Graph::Impl::createResources(const GraphDesc& desc) {
                                          [&](const Node& x) { return x.desc.name == e.toPass; }) -
                             nodes.begin())];
     if (!to.alive) return;
-    size_t r = resourceByKey.at(e.fromPass + "." + e.fromPort);
+    auto found = resourceByKey.find(e.fromPass + "." + e.fromPort);
+    if (found == resourceByKey.end()) return;  // an ignored input whose producer was culled
+    size_t r = found->second;
     to.inputs[e.toPort] = {r, previousFrame};
     if (!previousFrame) resources[r].lastUse = std::max(resources[r].lastUse, to.order);
   };

@@ -33,7 +33,11 @@ struct Config {
 struct Spec {
   std::string name, description;
   uint32_t width = 160, height = 90, referenceSpp = 1024, warmup = 2, frames = 16, movingFrames = 8;
+  // Frames rendered after the warm-up's reset and before scoring, so temporal state (the
+  // guiding mixtures) is trained; the moving camera trains at the path's start pose.
+  uint32_t trainFrames = 0;
   float fps = 2.0f;
+  std::vector<std::string> referenceParams;  // overrides of graphs/reference.json
   std::vector<std::string> scenes;
   std::vector<Config> configs;
 };
@@ -72,6 +76,16 @@ Spec loadSpec(const std::filesystem::path& file) {
   s.warmup = field<uint32_t>(j, f, "warmup", s.warmup);
   s.frames = std::max(1u, field<uint32_t>(j, f, "frames", s.frames));
   s.movingFrames = field<uint32_t>(j, f, "movingFrames", s.movingFrames);
+  s.trainFrames = field<uint32_t>(j, f, "trainFrames", s.trainFrames);
+  if (j.contains("referenceParams")) {
+    if (!j["referenceParams"].is_array())
+      throw Error(f + ": referenceParams: expected an array of \"pass.name=value\" strings");
+    for (const auto& p : j["referenceParams"]) {
+      if (!p.is_string())
+        throw Error(f + ": referenceParams: expected an array of \"pass.name=value\" strings");
+      s.referenceParams.push_back(p.get<std::string>());
+    }
+  }
   s.fps = field<float>(j, f, "fps", s.fps);
   if (!j.contains("scenes") || !j["scenes"].is_array())
     throw Error(f + ": scenes: expected an array of scene names");
@@ -158,6 +172,21 @@ Image sideBySide(const std::vector<std::vector<float>>& images, uint32_t w, uint
   return out;
 }
 
+// The typical frame: the median of each metric over frames.
+ErrorMetrics medianMetrics(const std::vector<ErrorMetrics>& frames) {
+  auto medianOf = [&](double ErrorMetrics::*m) {
+    std::vector<double> v;
+    for (const auto& e : frames) v.push_back(e.*m);
+    return median(v);
+  };
+  ErrorMetrics e;
+  e.flip = medianOf(&ErrorMetrics::flip);
+  e.hdrFlip = medianOf(&ErrorMetrics::hdrFlip);
+  e.relMse = medianOf(&ErrorMetrics::relMse);
+  e.mse = medianOf(&ErrorMetrics::mse);
+  return e;
+}
+
 }  // namespace
 
 int benchQuality(const CommonOptions& common, const std::string& specFile,
@@ -181,8 +210,8 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
      << spec.height << "; references: " << spec.referenceSpp
      << " spp of graphs/reference.json (cached by input hash). Times are medians of GPU "
         "timestamps over "
-     << spec.frames << " frames after " << spec.warmup
-     << " warm-up frames, for the configuration's own passes. Errors: FLIP (LDR, 67 ppd), "
+     << spec.frames << " frames after " << spec.warmup << " warm-up frames and "
+     << spec.trainFrames << " training frames, for the configuration's own passes. Errors: FLIP (LDR, 67 ppd), "
         "HDR-FLIP, relMSE (eps 0.01), against the reference.\n\nRegenerate with:\n\n```\n"
      << "build/bin/guidegraph bench-quality " << specFile << " --out " << outDir << "\n```\n";
 
@@ -196,6 +225,7 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
     request.width = spec.width;
     request.height = spec.height;
     request.spp = spec.referenceSpp;
+    request.params = spec.referenceParams;
     std::filesystem::path staticReference = references.ensure(device, registry, *shaders, request);
     std::vector<std::filesystem::path> movingReferences;
     if (!scene->cameraPath.empty()) {
@@ -214,6 +244,7 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
       std::map<std::string, double> passMs;
       ErrorMetrics oneSpp;
       std::vector<ErrorMetrics> meanAfter;  // [k-1]: mean of k frames
+      ErrorMetrics moving;                  // medians over the moving camera's frames
     };
     std::vector<Summary> summaries;
     for (const Config& config : spec.configs) {
@@ -225,7 +256,8 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
       setImageLoaderFile(graph.pass("benchReference"), staticReference);
       for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
       graph.reset();
-      Summary summary{config.name, 0, {}, {}, {}};
+      for (uint32_t f = 0; f < spec.trainFrames; ++f) graph.execute();
+      Summary summary{config.name, 0, {}, {}, {}, {}};
       std::vector<double> frameMs;
       std::map<std::string, std::vector<double>> passMs;
       std::vector<ErrorMetrics> frameErrors;
@@ -245,16 +277,7 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
       }
       summary.frameMs = median(frameMs);
       for (auto& [p, v] : passMs) summary.passMs[p] = median(v);
-      // The typical single frame: the median of each metric over frames.
-      auto medianOf = [&](double ErrorMetrics::*m) {
-        std::vector<double> v;
-        for (const auto& e : frameErrors) v.push_back(e.*m);
-        return median(v);
-      };
-      summary.oneSpp.flip = medianOf(&ErrorMetrics::flip);
-      summary.oneSpp.hdrFlip = medianOf(&ErrorMetrics::hdrFlip);
-      summary.oneSpp.relMse = medianOf(&ErrorMetrics::relMse);
-      summary.oneSpp.mse = medianOf(&ErrorMetrics::mse);
+      summary.oneSpp = medianMetrics(frameErrors);
       for (uint32_t k = 1; k <= spec.frames; ++k) {
         rows.push_back({"accumulated", sceneName, config.name, "static", k - 1, k,
                         k * summary.frameMs, summary.frameMs, summary.meanAfter[k - 1]});
@@ -268,15 +291,21 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
 
       if (!movingReferences.empty()) {
         Graph moving(device, registry, *shaders, benchGraph(config, registry), options);
+        moving.setCamera(scene->cameraAt(0.0f));
+        setImageLoaderFile(moving.pass("benchReference"), movingReferences[0]);
+        for (uint32_t f = 0; f < spec.trainFrames; ++f) moving.execute();
+        std::vector<ErrorMetrics> movingErrors;
         for (uint32_t f = 0; f < spec.movingFrames; ++f) {
           setImageLoaderFile(moving.pass("benchReference"), movingReferences[f]);
           moving.setCamera(scene->cameraAt(float(f) / spec.fps));
           moving.execute();
           double ms = 0;
           for (const PassTiming& t : moving.lastTimings()) ms += isBenchPass(t.pass) ? 0.0 : t.ms;
+          movingErrors.push_back(errorMeasureMeans(device, moving, "benchFrameError"));
           rows.push_back({"frame", sceneName, config.name, "moving", f, 1, 0, ms,
-                          errorMeasureMeans(device, moving, "benchFrameError")});
+                          movingErrors.back()});
         }
+        summary.moving = medianMetrics(movingErrors);
       }
       summaries.push_back(summary);
       std::fprintf(stderr, "bench-quality: %s / %s: %.1f ms, FLIP %.4f\n", sceneName.c_str(),
@@ -287,10 +316,15 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
     // can afford in that time (at most the frames measured).
     double budget = 0;
     for (const Summary& s : summaries) budget = std::max(budget, s.frameMs);
-    md << "\n## " << sceneName
-       << "\n\n| config | frame ms | passes (ms) | FLIP 1 spp | HDR-FLIP 1 spp | "
-          "relMSE 1 spp | spp at equal time | FLIP equal time | relMSE equal time |\n"
-          "|---|---|---|---|---|---|---|---|---|\n";
+    // Ratios against the first configuration (>1: this one has less error).
+    const Summary& first = summaries.front();
+    bool moving = !movingReferences.empty();
+    md << "\n## " << sceneName << "\n\n| config | frame ms | passes (ms) | FLIP 1 spp | "
+       << "HDR-FLIP 1 spp | relMSE 1 spp | FLIP " << first.config << "/this | relMSE "
+       << first.config << "/this | spp at equal time | FLIP equal time | relMSE equal time |"
+       << (moving ? " FLIP moving | relMSE moving | FLIP moving " + first.config + "/this |" : "")
+       << "\n|---|---|---|---|---|---|---|---|---|---|---|" << (moving ? "---|---|---|" : "")
+       << "\n";
     char line[512];
     for (const Summary& s : summaries) {
       uint32_t k =
@@ -303,10 +337,17 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
       }
       const ErrorMetrics& eq = s.meanAfter[k - 1];
       std::snprintf(line, sizeof line,
-                    "| %s | %.2f | %s | %.4f | %.4f | %.4g | %u | %.4f | %.4g |\n",
+                    "| %s | %.2f | %s | %.4f | %.4f | %.4g | %.2f | %.2f | %u | %.4f | %.4g |",
                     s.config.c_str(), s.frameMs, passes.c_str(), s.oneSpp.flip, s.oneSpp.hdrFlip,
-                    s.oneSpp.relMse, k, eq.flip, eq.relMse);
+                    s.oneSpp.relMse, first.oneSpp.flip / s.oneSpp.flip,
+                    first.oneSpp.relMse / s.oneSpp.relMse, k, eq.flip, eq.relMse);
       md << line;
+      if (moving) {
+        std::snprintf(line, sizeof line, " %.4f | %.4g | %.2f |", s.moving.flip, s.moving.relMse,
+                      first.moving.flip / s.moving.flip);
+        md << line;
+      }
+      md << "\n";
     }
     Image strip = sideBySide(panels, spec.width, spec.height);
     std::string stripName = spec.name + "-" + sceneName + ".png";

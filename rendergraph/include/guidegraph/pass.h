@@ -41,6 +41,9 @@ struct PortDesc {
   uint64_t bytesPerPixel = 0;
   uint64_t fixedBytes = 0;
   bool optional = false;
+  // Inputs only: declared, but not read with the pass's current parameters (a switch turned
+  // off). Its edge neither needs the producer (so it may be culled) nor must be connected.
+  bool ignored = false;
   // Internals only: keep contents across frames (accumulators); otherwise transient.
   bool persistent = false;
 };
@@ -75,6 +78,10 @@ class PortBuilder {
   }
   PortBuilder& optional(bool o = true) {
     desc_.optional = o;
+    return *this;
+  }
+  PortBuilder& ignored(bool i = true) {
+    desc_.ignored = i;
     return *this;
   }
   PortBuilder& persistent(bool p = true) {

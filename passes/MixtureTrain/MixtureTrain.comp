@@ -1,0 +1,142 @@
+#version 460
+// One online-EM step per pixel (the paper's training pass). A workgroup preloads the VPLs of
+// its tile and a 2-pixel apron into shared memory; each pixel then trains on its own VPL and
+// N - 1 others from its 5x5 window, N = (1 - min(k / kMax, 1)) * 15 + 5. A neighbour's VPL is
+// re-targeted: the direction from this pixel's x to its hit y, weighted by this pixel's target
+// luminance(Li fr cos) over the density with which that direction was generated, converted to
+// solid angle at x. Only BRDF-sampled VPLs train (unless the ablation says otherwise).
+#include "common/brdf.glsl"
+#include "common/color.glsl"
+#include "common/frame.glsl"
+#include "common/guiding.glsl"
+#include "common/random.glsl"
+#include "common/vpl.glsl"
+
+#define TILE 8
+#define APRON 2
+#define SPAN (TILE + 2 * APRON)
+layout(local_size_x = TILE, local_size_y = TILE) in;
+
+layout(binding = 0, rgba32f) uniform readonly image2D posW;
+layout(binding = 1, rgba32f) uniform readonly image2D normW;
+layout(binding = 2, rgba16f) uniform readonly image2D baseColorMetallic;
+layout(binding = 3, rgba16f) uniform readonly image2D specRough;
+layout(binding = 4, rgba32f) uniform readonly image2D momentsIn;
+layout(binding = 5, rgba32f) uniform readonly image2D stateIn;
+layout(binding = 6, std430) readonly buffer Vpls { Vpl v[]; } vpls;
+layout(binding = 7, rgba32f) uniform writeonly image2D momentsOut;
+layout(binding = 8, rgba32f) uniform writeonly image2D stateOut;
+
+layout(push_constant) uniform Constants {
+  float kMax;          // epochs after which alpha and N stop changing (10)
+  uint fixedSamples;   // 0: the adaptive N; otherwise this many VPLs per pixel
+  uint window;         // 1: own VPL only; 5: the 5x5 window
+  uint allSamples;     // 1: train on guided samples too (the paper's rejected alternative)
+} pc;
+
+// The tile plus apron: hit, pdfs, radiance, flags and the position the VPL was generated at.
+shared vec4 sharedHit[SPAN * SPAN];       // y (or direction when escaped), w: BRDF pdf
+shared vec4 sharedRadiance[SPAN * SPAN];  // Li, w: flags
+shared vec4 sharedNormal[SPAN * SPAN];    // normal at y, w: sampling pdf
+shared vec3 sharedSource[SPAN * SPAN];    // x' of the pixel that traced it
+
+void preload(ivec2 tileOrigin, ivec2 size) {
+  for (uint i = gl_LocalInvocationIndex; i < SPAN * SPAN; i += TILE * TILE) {
+    ivec2 p = tileOrigin - APRON + ivec2(i % SPAN, i / SPAN);
+    if (any(lessThan(p, ivec2(0))) || any(greaterThanEqual(p, size))) {
+      sharedRadiance[i] = vec4(0.0);
+      continue;
+    }
+    Vpl vpl = vpls.v[uint(p.y) * uint(size.x) + uint(p.x)];
+    sharedHit[i] = vpl.positionPdf;
+    sharedRadiance[i] = vpl.radianceFlags;
+    sharedNormal[i] = vpl.normalPdf;
+    sharedSource[i] = imageLoad(posW, p).xyz;
+  }
+}
+
+void main() {
+  ivec2 size = ivec2(frameData.frameInfo.xy);
+  ivec2 tileOrigin = ivec2(gl_WorkGroupID.xy) * TILE;
+  preload(tileOrigin, size);
+  barrier();
+
+  ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
+  if (any(greaterThanEqual(pixel, size))) return;
+  GuidingState state = GuidingState(imageLoad(momentsIn, pixel), imageLoad(stateIn, pixel));
+  vec4 position = imageLoad(posW, pixel);
+  if (position.w == 0.0 || !guidingStateFinite(state)) {
+    state = guidingInitialState();
+    imageStore(momentsOut, pixel, state.moments);
+    imageStore(stateOut, pixel, state.extra);
+    return;
+  }
+
+  vec3 x = position.xyz;
+  vec3 n = normalize(imageLoad(normW, pixel).xyz);
+  mat3 frame = hemisphereFrame(n);
+  vec3 woLocal = transpose(frame) * normalize(frameData.cameraPosition.xyz - x);
+  woLocal = normalize(vec3(woLocal.xy, max(woLocal.z, 1e-4)));
+  vec4 bm = imageLoad(baseColorMetallic, pixel);
+  vec4 sr = imageLoad(specRough, pixel);
+  BrdfParams m;
+  m.baseColor = bm.rgb;
+  m.metallic = bm.a;
+  m.specular = sr.x;
+  m.roughness = sr.y;
+
+  uint count = pc.fixedSamples > 0u ? pc.fixedSamples : guidingSampleCount(state.extra.z, pc.kMax);
+  count = pc.window <= 1u ? 1u : min(count, GUIDING_MAX_SAMPLES);
+  // Own VPL first, then count - 1 distinct others of the window: a random start and a stride
+  // coprime to 24 walk a permutation of the 24 neighbours.
+  Rng rng = rngInit(uvec2(pixel), frameData.frameInfo.z ^ 0x9e3779b9u, frameData.frameInfo.w);
+  const uint strides[8] = uint[8](1u, 5u, 7u, 11u, 13u, 17u, 19u, 23u);
+  uint start = min(uint(rngNext(rng) * 24.0), 23u);
+  uint stride = strides[min(uint(rngNext(rng) * 8.0), 7u)];
+  uint required = pc.allSamples != 0u ? VPL_VALID : (VPL_VALID | VPL_BRDF_SAMPLED);
+
+  vec2 squarePoints[GUIDING_MAX_SAMPLES];
+  float weights[GUIDING_MAX_SAMPLES];
+  float brdfPdfs[GUIDING_MAX_SAMPLES];
+  ivec2 local = ivec2(gl_LocalInvocationID.xy) + APRON;
+  for (uint j = 0u; j < count; ++j) {
+    weights[j] = 0.0;
+    squarePoints[j] = vec2(0.5);
+    brdfPdfs[j] = 0.0;
+    ivec2 offset = ivec2(0);
+    if (j > 0u) {
+      uint k = (start + (j - 1u) * stride) % 24u;
+      k += k >= 12u ? 1u : 0u;  // skip the centre of the 5x5 window
+      offset = ivec2(int(k % 5u) - 2, int(k / 5u) - 2);
+    }
+    uint slot = uint((local.y + offset.y) * SPAN + local.x + offset.x);
+    vec4 radianceFlags = sharedRadiance[slot];
+    uint flags = floatBitsToUint(radianceFlags.w);
+    if ((flags & required) != required) continue;
+    vec4 hit = sharedHit[slot];
+    vec4 normalPdf = sharedNormal[slot];
+    float sourcePdf = pc.allSamples != 0u ? normalPdf.w : hit.w;
+    vec3 direction;
+    float pdf;
+    if ((flags & VPL_ESCAPED) != 0u) {
+      direction = hit.xyz;  // distant: the same direction from every pixel
+      pdf = sourcePdf;
+    } else {
+      vec3 toHit = hit.xyz - x;
+      float d2 = dot(toHit, toHit);
+      if (!(d2 > 0.0)) continue;
+      direction = toHit * inversesqrt(d2);
+      pdf = j == 0u ? sourcePdf
+                    : retargetedPdf(sourcePdf, sharedSource[slot], x, hit.xyz, normalPdf.xyz);
+    }
+    vec3 wiLocal = transpose(frame) * direction;
+    if (!(wiLocal.z > 0.0) || !(pdf > 0.0)) continue;
+    float target = luminance(radianceFlags.rgb * brdfEvalCos(m, woLocal, wiLocal));
+    weights[j] = target / pdf;
+    squarePoints[j] = hemisphereToSquareEqualArea(wiLocal);
+    brdfPdfs[j] = brdfPdf(m, woLocal, wiLocal);
+  }
+  state = guidingEmStep(state, squarePoints, weights, brdfPdfs, count, pc.kMax);
+  imageStore(momentsOut, pixel, state.moments);
+  imageStore(stateOut, pixel, state.extra);
+}

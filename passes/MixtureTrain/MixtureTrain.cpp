@@ -1,0 +1,76 @@
+// The guiding training pass: one online-EM step per pixel over VPLs of a 5x5 window, see
+// MixtureTrain.comp and docs/guiding.md.
+#include <memory>
+
+#include "guidegraph/registry.h"
+
+namespace guidegraph {
+namespace {
+
+class MixtureTrain : public RenderPass {
+ public:
+  static ParamSchema schema() {
+    ParamSchema s;
+    s.addFloat("kMax", 10.0, 1.0, 1000.0,
+               "epochs after which the smoothing factor 0.7^k and the VPL count stop changing");
+    s.addInt("fixedSamples", 0, 0, 20,
+             "VPLs per pixel and frame; 0: the adaptive N = (1 - min(k/kMax, 1)) * 15 + 5");
+    s.addBool("neighbours", true, "train on the VPLs of the 5x5 window, not only the pixel's own");
+    s.addBool("allSamples", false,
+              "train on guided samples too (the paper found this drives pi to 1: an ablation)");
+    return s;
+  }
+
+  void reflect(Reflection& r) const override {
+    r.addInput("posW", "world position").format(Format::RGBA32F);
+    r.addInput("normW", "shading normal").format(Format::RGBA32F);
+    r.addInput("baseColor", "base colour and metallic").format(Format::RGBA16F);
+    r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
+    r.addInput("moments", "this frame's reprojected moments (from Reproject)")
+        .format(Format::RGBA32F);
+    r.addInput("state", "this frame's reprojected E[XY], pi, k (from Reproject)")
+        .format(Format::RGBA32F);
+    r.addInputBuffer("vpl", "the trace's VPL buffer");
+    r.addOutput("mixtureMoments", "trained E[X], E[Y], E[X^2], E[Y^2]").format(Format::RGBA32F);
+    r.addOutput("mixtureState", "trained E[XY], pi, k, 0").format(Format::RGBA32F);
+  }
+
+  void compile(CompileContext& ctx) override {
+    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
+                                                "MixtureTrain/MixtureTrain.comp", ctx.defines);
+  }
+
+  void execute(ExecuteContext& ctx) override {
+    struct {
+      float kMax;
+      uint32_t fixedSamples, window, allSamples;
+    } constants{params().getFloat("kMax"), uint32_t(params().getInt("fixedSamples")),
+                params().getBool("neighbours") ? 5u : 1u, params().getBool("allSamples") ? 1u : 0u};
+    program_->setConstants(constants);
+    program_->set("frameData", *ctx.frameData);
+    program_->set("posW", ctx.texture("posW"));
+    program_->set("normW", ctx.texture("normW"));
+    program_->set("baseColorMetallic", ctx.texture("baseColor"));
+    program_->set("specRough", ctx.texture("specRough"));
+    program_->set("momentsIn", ctx.texture("moments"));
+    program_->set("stateIn", ctx.texture("state"));
+    program_->set("vpls", ctx.buffer("vpl"));
+    program_->set("momentsOut", ctx.texture("mixtureMoments"));
+    program_->set("stateOut", ctx.texture("mixtureState"));
+    program_->dispatch(ctx.cmd, ctx.width, ctx.height);
+  }
+
+ private:
+  std::unique_ptr<ComputeProgram> program_;
+};
+
+}  // namespace
+
+void registerMixtureTrain(PassRegistry& registry) {
+  registry.add<MixtureTrain>(
+      "MixtureTrain",
+      "Online EM of the per-pixel guiding mixture (one Gaussian in the Shirley-Chiu square plus "
+      "the BRDF) from the VPLs of a 5x5 window preloaded into shared memory.");
+}
+
+}  // namespace guidegraph

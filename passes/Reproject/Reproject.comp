@@ -1,0 +1,89 @@
+#version 460
+// Carries the guiding state Γ from the previous frame's pixels to this frame's: the previous
+// pixel through the motion vector, validated by plane distance and normal, fetched as whole
+// texels (blending two lobes' moments would make a lobe neither had), then moved from the old
+// hemisphere frame into the new one. Rejected or new pixels start a new history.
+#include "common/frame.glsl"
+#include "common/guiding.glsl"
+
+layout(local_size_x = 8, local_size_y = 8) in;
+
+layout(binding = 0, rg32f) uniform readonly image2D mvec;
+layout(binding = 1, rgba32f) uniform readonly image2D posW;
+layout(binding = 2, rgba32f) uniform readonly image2D normW;
+layout(binding = 3, rgba32f) uniform readonly image2D prevPosW;
+layout(binding = 4, rgba32f) uniform readonly image2D prevNormW;
+layout(binding = 5, rgba32f) uniform readonly image2D prevMoments;
+layout(binding = 6, rgba32f) uniform readonly image2D prevState;
+layout(binding = 7, rgba32f) uniform writeonly image2D momentsOut;
+layout(binding = 8, rgba32f) uniform writeonly image2D stateOut;
+
+layout(push_constant) uniform Constants {
+  float depthThreshold;       // |plane distance| / view distance above which history is rejected
+  float normalThreshold;      // cos of the largest normal change kept
+  uint transformStatistics;   // 0: keep the old square coordinates (ablation)
+  uint historyValid;          // 0 on the first frame and after a reset
+} pc;
+
+void store(ivec2 pixel, GuidingState s) {
+  imageStore(momentsOut, pixel, s.moments);
+  imageStore(stateOut, pixel, s.extra);
+}
+
+bool acceptable(ivec2 texel, ivec2 size, vec3 position, vec3 normal, float viewDistance) {
+  if (any(lessThan(texel, ivec2(0))) || any(greaterThanEqual(texel, size))) return false;
+  vec4 previous = imageLoad(prevPosW, texel);
+  if (previous.w == 0.0) return false;
+  float planeDistance = abs(dot(previous.xyz - position, normal));
+  if (!(planeDistance <= pc.depthThreshold * viewDistance)) return false;
+  vec3 previousNormal = imageLoad(prevNormW, texel).xyz;
+  return dot(normalize(previousNormal), normal) >= pc.normalThreshold;
+}
+
+void main() {
+  ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
+  ivec2 size = ivec2(frameData.frameInfo.xy);
+  if (any(greaterThanEqual(pixel, size))) return;
+  GuidingState state = guidingInitialState();
+  vec4 position = imageLoad(posW, pixel);
+  if (pc.historyValid == 0u || position.w == 0.0) {
+    store(pixel, state);
+    return;
+  }
+  vec3 normal = normalize(imageLoad(normW, pixel).xyz);
+  float viewDistance = max(distance(position.xyz, frameData.cameraPosition.xyz), 1e-6);
+  // The previous position of this pixel's centre, in texel units (texel centres at .5).
+  vec2 previous = (vec2(pixel) + 0.5) / vec2(size) + imageLoad(mvec, pixel).xy;
+  vec2 texelPosition = previous * vec2(size) - 0.5;
+  if (!isFiniteFloat(texelPosition.x) || !isFiniteFloat(texelPosition.y)) {
+    store(pixel, state);
+    return;
+  }
+  // The four texels around it, nearest first; the first that passes the tests is taken whole.
+  ivec2 base = ivec2(floor(texelPosition));
+  vec2 f = texelPosition - vec2(base);
+  ivec2 nearest = ivec2(round(f));
+  ivec2 candidates[4] = ivec2[4](nearest, ivec2(1 - nearest.x, nearest.y),
+                                 ivec2(nearest.x, 1 - nearest.y), ivec2(1) - nearest);
+  // Order the two edge neighbours by which axis is closer to its far texel.
+  if (abs(f.y - 0.5) < abs(f.x - 0.5)) {
+    ivec2 t = candidates[1];
+    candidates[1] = candidates[2];
+    candidates[2] = t;
+  }
+  for (int i = 0; i < 4; ++i) {
+    ivec2 texel = base + candidates[i];
+    if (!acceptable(texel, size, position.xyz, normal, viewDistance)) continue;
+    GuidingState old = GuidingState(imageLoad(prevMoments, texel), imageLoad(prevState, texel));
+    if (!guidingStateFinite(old)) break;
+    bool kept = true;
+    if (pc.transformStatistics != 0u) {
+      vec3 oldNormal = normalize(imageLoad(prevNormW, texel).xyz);
+      // Identical normals give identical frames: skip the round trip and its rounding.
+      if (oldNormal != normal) kept = guidingChangeFrame(old, oldNormal, normal);
+    }
+    if (kept) state = old;
+    break;
+  }
+  store(pixel, state);
+}

@@ -1,0 +1,77 @@
+// Reprojects the guiding state Γ (two rgba32f textures) into the current frame; see
+// Reproject.comp and docs/guiding.md.
+#include <memory>
+
+#include "guidegraph/registry.h"
+
+namespace guidegraph {
+namespace {
+
+class Reproject : public RenderPass {
+ public:
+  static ParamSchema schema() {
+    ParamSchema s;
+    s.addFloat("depthThreshold", 0.02, 0.0, 1e9,
+               "reject history whose surface lies off this one's tangent plane by more than "
+               "this fraction of the view distance");
+    s.addFloat("normalThreshold", 0.9, -1.0, 1.0,
+               "reject history whose normal's cosine to this one is below this");
+    s.addBool("transformStatistics", true,
+              "move the moments from the old normal's hemisphere frame to the new one "
+              "(off: an ablation that reuses the old square coordinates)");
+    return s;
+  }
+
+  void reflect(Reflection& r) const override {
+    r.addInput("mvec", "motion vectors (previous uv - current uv)").format(Format::RG32F);
+    r.addInput("posW", "world position").format(Format::RGBA32F);
+    r.addInput("normW", "shading normal").format(Format::RGBA32F);
+    r.addInput("prevPosW", "last frame's world position (history edge)").format(Format::RGBA32F);
+    r.addInput("prevNormW", "last frame's shading normal (history edge)").format(Format::RGBA32F);
+    r.addInput("prevMoments", "last frame's trained moments (history edge from MixtureTrain)")
+        .format(Format::RGBA32F);
+    r.addInput("prevState", "last frame's trained E[XY], pi, k (history edge from MixtureTrain)")
+        .format(Format::RGBA32F);
+    r.addOutput("moments", "E[X], E[Y], E[X^2], E[Y^2] in this frame's hemisphere frames")
+        .format(Format::RGBA32F);
+    r.addOutput("state", "E[XY], pi, k, 0").format(Format::RGBA32F);
+  }
+
+  void compile(CompileContext& ctx) override {
+    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
+                                                "Reproject/Reproject.comp", ctx.defines);
+  }
+
+  void execute(ExecuteContext& ctx) override {
+    struct {
+      float depthThreshold, normalThreshold;
+      uint32_t transformStatistics, historyValid;
+    } constants{params().getFloat("depthThreshold"), params().getFloat("normalThreshold"),
+                params().getBool("transformStatistics") ? 1u : 0u,
+                ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW") ? 1u : 0u};
+    program_->setConstants(constants);
+    program_->set("frameData", *ctx.frameData);
+    for (const char* name : {"mvec", "posW", "normW", "prevPosW", "prevNormW", "prevMoments",
+                             "prevState"}) {
+      program_->set(name, ctx.texture(name));
+    }
+    program_->set("momentsOut", ctx.texture("moments"));
+    program_->set("stateOut", ctx.texture("state"));
+    program_->dispatch(ctx.cmd, ctx.width, ctx.height);
+  }
+
+ private:
+  std::unique_ptr<ComputeProgram> program_;
+};
+
+}  // namespace
+
+void registerReproject(PassRegistry& registry) {
+  registry.add<Reproject>(
+      "Reproject",
+      "Moves the guiding state from the previous frame's pixels to this frame's: motion "
+      "vectors, depth and normal rejection, whole-texel fetches, statistics moved between "
+      "hemisphere frames.");
+}
+
+}  // namespace guidegraph

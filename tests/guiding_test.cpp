@@ -1,0 +1,391 @@
+// Path guiding end to end: moving Γ between hemisphere frames and re-targeting VPLs (the GLSL,
+// through a harness), and the guided graph against its unguided twin: identical before
+// training, unbiased, no noisier, finite and in range over 10,000 frames, history kept on a
+// static camera.
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+#include <glm/glm.hpp>
+
+#include "guidegraph/gpu_scene.h"
+#include "guidegraph/resource.h"
+#include "guidegraph/scene.h"
+#include "harness.h"
+#include "test_common.h"
+
+namespace guidegraph::test {
+namespace {
+
+struct FrameCase {
+  float a[4], b[4], c[4], d[4];
+};
+struct FrameResult {
+  float moments[4], extra[4], directions[4], flags[4], empirical[4];
+};
+
+class Guiding : public GraphTest {
+ protected:
+  std::vector<FrameResult> run(const std::vector<FrameCase>& cases, uint32_t mode) {
+    ComputeProgram program(device, *shaders, "harness/guiding_frame.comp");
+    HostBuffer in(device, cases.size() * sizeof(FrameCase));
+    in.write(std::span<const FrameCase>(cases));
+    HostBuffer out(device, cases.size() * sizeof(FrameResult));
+    program.set("cases", in.buffer());
+    program.set("results", out.buffer());
+    struct {
+      uint32_t count, mode, pad0, pad1;
+    } constants{uint32_t(cases.size()), mode, 0, 0};
+    program.setConstants(constants);
+    dispatchAndWait(device, program, uint32_t(cases.size()));
+    return out.read<FrameResult>(cases.size());
+  }
+
+  // A frame-change case: a lobe with mean `mean` and covariance (xx, xy, yy) under `from`.
+  static FrameCase lobeCase(glm::vec3 from, glm::vec3 to, glm::vec2 mean, glm::vec3 cov) {
+    FrameCase c{};
+    from = glm::normalize(from);
+    to = glm::normalize(to);
+    std::copy_n(&from.x, 3, c.a);
+    std::copy_n(&to.x, 3, c.b);
+    c.c[0] = mean.x;
+    c.c[1] = mean.y;
+    c.c[2] = cov.x + mean.x * mean.x;
+    c.c[3] = cov.z + mean.y * mean.y;
+    c.d[0] = cov.y + mean.x * mean.y;
+    c.d[1] = 0.4f;  // pi
+    c.d[2] = 7.0f;  // k
+    return c;
+  }
+};
+
+glm::vec3 randomUnit(std::mt19937& rng) {
+  std::normal_distribution<float> n;
+  return glm::normalize(glm::vec3(n(rng), n(rng), n(rng)));
+}
+
+// A lobe aimed at a world direction still aims at it after the normal (hence the frame) moves,
+// and its covariance follows the map: the empirical covariance of the old Gaussian's samples
+// mapped point by point matches J Σ Jᵀ. π and k are carried unchanged.
+TEST_F(Guiding, FrameChangeKeepsTheLobeOnItsWorldDirection) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<float> u(0.25f, 0.75f);
+  std::vector<FrameCase> cases;
+  while (cases.size() < 256) {
+    glm::vec3 from = randomUnit(rng);
+    // New normals up to ~35 degrees away, the range reprojection keeps.
+    glm::vec3 to = glm::normalize(from + 0.6f * randomUnit(rng));
+    cases.push_back(lobeCase(from, to, {u(rng), u(rng)}, {4e-4f, 1e-4f, 3e-4f}));
+  }
+  std::vector<FrameResult> results = run(cases, 0);
+  int kept = 0, covarianceChecked = 0, covarianceGood = 0;
+  for (size_t i = 0; i < results.size(); ++i) {
+    const FrameResult& r = results[i];
+    ASSERT_EQ(r.flags[1], 1.0f) << "case " << i << " is not finite";
+    if (r.flags[0] == 0.0f) {
+      EXPECT_EQ(r.flags[2], 1.0f) << "a refused change leaves the state as it was";
+      continue;
+    }
+    ++kept;
+    EXPECT_GT(r.directions[0], 1.0f - 1e-5f) << "case " << i << ": the mean's direction moved";
+    EXPECT_FLOAT_EQ(r.extra[1], 0.4f);
+    EXPECT_FLOAT_EQ(r.extra[2], 7.0f);
+    // Mapped samples that all stayed inside the new square: compare covariances.
+    if (r.empirical[3] < 4000.0f) continue;
+    ++covarianceChecked;
+    double xx = r.moments[2] - double(r.moments[0]) * r.moments[0];
+    double yy = r.moments[3] - double(r.moments[1]) * r.moments[1];
+    double xy = r.extra[0] - double(r.moments[0]) * r.moments[1];
+    double scale = std::max(xx, yy);
+    bool good = std::abs(xx - r.empirical[0]) < 0.25 * scale &&
+                std::abs(yy - r.empirical[2]) < 0.25 * scale &&
+                std::abs(xy - r.empirical[1]) < 0.25 * scale;
+    covarianceGood += good;
+  }
+  EXPECT_GT(kept, 200);
+  EXPECT_GT(covarianceChecked, 150);
+  // Within 25% of the lobe's variance everywhere but where a lobe straddles the kink of the
+  // concentric map on a diagonal of both squares at once (a Jacobian at the mean misses by
+  // 2x there; the sigma points average over the kink).
+  EXPECT_GE(covarianceGood, covarianceChecked * 95 / 100)
+      << covarianceGood << " of " << covarianceChecked << " match";
+}
+
+// Equal normals give equal frames: the state passes unchanged (up to rounding).
+TEST_F(Guiding, FrameChangeUnderTheSameNormalIsTheIdentity) {
+  std::vector<FrameCase> cases{lobeCase({0, 0, 1}, {0, 0, 1}, {0.3f, 0.6f}, {1e-3f, 2e-4f, 5e-4f}),
+                               lobeCase({0.2f, -0.9f, 0.1f}, {0.2f, -0.9f, 0.1f}, {0.7f, 0.2f},
+                                        {2e-3f, -5e-4f, 1e-3f})};
+  for (const FrameResult& r : run(cases, 0)) {
+    ASSERT_EQ(r.flags[0], 1.0f);
+    EXPECT_GT(r.directions[0], 1.0f - 1e-6f);
+  }
+}
+
+// Hard cases: a normal flipped between frames (the lobe is below the new hemisphere), NaN
+// normals, zero covariance, and means at the square's corners and edges (grazing directions).
+// Nothing non-finite comes out, and a refused change leaves the state untouched.
+TEST_F(Guiding, FrameChangeHardCasesStayFinite) {
+  std::vector<FrameCase> cases;
+  cases.push_back(lobeCase({0, 1, 0}, {0, -1, 0}, {0.5f, 0.5f}, {1e-3f, 0, 1e-3f}));
+  FrameCase nan = lobeCase({0, 0, 1}, {0, 0, 1}, {0.5f, 0.5f}, {1e-3f, 0, 1e-3f});
+  nan.b[0] = std::nanf("");
+  cases.push_back(nan);
+  cases.push_back(lobeCase({0, 0, 1}, {0.3f, 0, 1}, {0.5f, 0.5f}, {0, 0, 0}));
+  for (glm::vec2 m : {glm::vec2(0, 0), glm::vec2(1, 1), glm::vec2(0, 1), glm::vec2(1, 0.5f),
+                      glm::vec2(0.5f, 0)}) {
+    cases.push_back(lobeCase({0, 0, 1}, {0.1f, 0.2f, 1}, m, {1e-3f, 0, 1e-3f}));
+    cases.push_back(lobeCase({0, 0, 1}, {0, 0, -1}, m, {1e-3f, 0, 1e-3f}));
+  }
+  std::vector<FrameResult> results = run(cases, 0);
+  EXPECT_EQ(results[0].flags[0], 0.0f) << "a flipped normal puts the lobe below the horizon";
+  EXPECT_EQ(results[1].flags[0], 0.0f) << "a NaN normal is refused";
+  EXPECT_EQ(results[2].flags[0], 1.0f) << "a zero covariance is still moved";
+  for (size_t i = 0; i < results.size(); ++i) {
+    const FrameResult& r = results[i];
+    EXPECT_EQ(r.flags[1], 1.0f) << "case " << i;
+    if (r.flags[0] == 0.0f) EXPECT_EQ(r.flags[2], 1.0f) << "case " << i;
+    for (float m : r.moments) EXPECT_TRUE(std::isfinite(m)) << "case " << i;
+    // Moments stay a valid (positive semi-definite) second-moment set.
+    EXPECT_GE(r.moments[2] - r.moments[0] * r.moments[0], -1e-6f) << "case " << i;
+    EXPECT_GE(r.moments[3] - r.moments[1] * r.moments[1], -1e-6f) << "case " << i;
+  }
+}
+
+FrameCase retargetCase(glm::vec3 source, float pdf, glm::vec3 x, glm::vec3 y, glm::vec3 n) {
+  FrameCase c{};
+  std::copy_n(&source.x, 3, c.a);
+  c.a[3] = pdf;
+  std::copy_n(&x.x, 3, c.b);
+  std::copy_n(&y.x, 3, c.c);
+  std::copy_n(&n.x, 3, c.d);
+  return c;
+}
+
+// A neighbour's VPL re-targeted to x: the density converts through area measure at y.
+TEST_F(Guiding, RetargetedPdfConvertsThroughTheHitPoint) {
+  glm::vec3 y(0, 0, 0), n(0, 0, 1);
+  std::vector<FrameCase> cases{
+      // Own pixel: unchanged.
+      retargetCase({0.3f, 0.2f, 1}, 2.5f, {0.3f, 0.2f, 1}, y, n),
+      // Twice as far along the same line: four times the solid-angle density.
+      retargetCase({0.3f, 0.2f, 1}, 2.5f, {0.6f, 0.4f, 2}, y, n),
+      // Same distance, different cosines: cos(source) / cos(x).
+      retargetCase({0, 0, 1}, 1.0f, {std::sqrt(0.5f), 0, std::sqrt(0.5f)}, y, n),
+      // x in y's tangent plane: no density (not infinity).
+      retargetCase({0, 0, 1}, 1.0f, {1, 0, 0}, y, n),
+      // x at y: undefined, 0.
+      retargetCase({0, 0, 1}, 1.0f, y, y, n),
+      // A flipped normal at y gives the same density (|cos|).
+      retargetCase({0.3f, 0.2f, 1}, 2.5f, {0.6f, 0.4f, 2}, y, -n),
+  };
+  std::vector<FrameResult> r = run(cases, 1);
+  EXPECT_NEAR(r[0].flags[0], 2.5f, 1e-5f);
+  EXPECT_NEAR(r[1].flags[0], 10.0f, 1e-4f);
+  EXPECT_NEAR(r[2].flags[0], 1.0f / std::sqrt(0.5f), 1e-4f);
+  EXPECT_EQ(r[3].flags[0], 0.0f);
+  EXPECT_EQ(r[4].flags[0], 0.0f);
+  EXPECT_NEAR(r[5].flags[0], 10.0f, 1e-4f);
+  // Reciprocity: converting there and back returns the density.
+  std::vector<FrameCase> back{retargetCase({0.6f, 0.4f, 2}, r[1].flags[0], {0.3f, 0.2f, 1}, y, n)};
+  EXPECT_NEAR(run(back, 1)[0].flags[0], 2.5f, 1e-4f);
+}
+
+// ---- The guided graph ----------------------------------------------------------------------
+
+// graphs/<name>.json with extra marked outputs and parameter overrides.
+GraphDesc shippedGraph(const std::string& name, const std::vector<std::string>& outputs,
+                       const std::vector<std::tuple<std::string, std::string, Json>>& params = {}) {
+  std::ifstream in(sourceDir() / "graphs" / (name + ".json"));
+  Json j = Json::parse(in);
+  for (const std::string& o : outputs) j["outputs"].push_back(o);
+  GraphDesc desc = GraphDesc::parse(j.dump(), name + ".json");
+  for (const auto& [pass, param, value] : params) desc.setParam(pass, param, value);
+  return desc;
+}
+
+std::shared_ptr<const Scene> providedScene(const std::string& name) {
+  return std::make_shared<const Scene>(
+      loadScene(sourceDir() / "samples/scenes" / (name + ".scene.json")));
+}
+
+class GuidedGraph : public GraphTest {
+ protected:
+  std::unique_ptr<Graph> build(GpuScene& scene, const GraphDesc& desc, uint32_t w, uint32_t h,
+                               uint32_t seed = 1) {
+    GraphOptions options;
+    options.width = w;
+    options.height = h;
+    options.scene = &scene;
+    options.seed = seed;
+    return std::make_unique<Graph>(device, registry, *shaders, desc, options);
+  }
+};
+
+// Unguided, the mixture passes are culled; guided, they run.
+TEST_F(GuidedGraph, UnguidedTwinCullsTheMixturePasses) {
+  GpuScene scene(device, providedScene("cornell-box"));
+  auto pt = build(scene, shippedGraph("pt", {}), 8, 8);
+  auto pg = build(scene, shippedGraph("pg", {}), 8, 8);
+  EXPECT_THAT(pt->culledPasses(), ::testing::UnorderedElementsAre("reproject", "train"));
+  EXPECT_THAT(pg->culledPasses(), ::testing::IsEmpty());
+  EXPECT_THAT(pg->executionOrder(),
+              ::testing::ElementsAre("gbuffer", "reproject", "trace", "train", "tonemap"));
+}
+
+// Before any epoch is trained (k = 0 everywhere) the guided tracer samples the BRDF only, so
+// its first frame is the unguided frame, bit for bit (same seed, same random numbers).
+TEST_F(GuidedGraph, FirstFrameEqualsTheUnguidedFrame) {
+  GpuScene scene(device, providedScene("cornell-box"));
+  auto pt = build(scene, shippedGraph("pt", {}), 24, 24);
+  auto pg = build(scene, shippedGraph("pg", {}), 24, 24);
+  pt->execute();
+  pg->execute();
+  std::vector<float> a = readTexture(device, pt->texture("trace.color"));
+  std::vector<float> b = readTexture(device, pg->texture("trace.color"));
+  EXPECT_EQ(a, b);
+  // And once trained, it differs (the lobe is in use).
+  for (int f = 0; f < 4; ++f) pg->execute(), pt->execute();
+  EXPECT_NE(readTexture(device, pt->texture("trace.color")),
+            readTexture(device, pg->texture("trace.color")));
+}
+
+// A static camera keeps every pixel's history: after 12 frames k has reached kMax wherever
+// there is geometry that received light, and pi stays within its bounds.
+TEST_F(GuidedGraph, StaticCameraKeepsAndTrainsHistory) {
+  GpuScene scene(device, providedScene("cornell-box"));
+  auto pg = build(scene, shippedGraph("pg", {"train.mixtureState", "gbuffer.posW"}), 32, 32);
+  for (int f = 0; f < 12; ++f) pg->execute();
+  std::vector<float> state = readTexture(device, pg->texture("train.mixtureState"));
+  std::vector<float> pos = readTexture(device, pg->texture("gbuffer.posW"));
+  size_t geometry = 0, trained = 0;
+  for (size_t i = 0; i < state.size() / 4; ++i) {
+    float pi = state[4 * i + 1], k = state[4 * i + 2];
+    EXPECT_GE(pi, 0.02f);
+    EXPECT_LE(pi, 0.95f);
+    if (pos[4 * i + 3] == 0.0f) continue;
+    ++geometry;
+    trained += k == 10.0f;
+  }
+  ASSERT_GT(geometry, 500u);
+  EXPECT_GE(trained, geometry * 95 / 100);
+}
+
+// Per-block means of many frames of the guided tracer against the unguided one (same path
+// depth): equal within their confidence intervals on every provided scene. Each block's
+// per-frame mean is one sample; 4.5 standard errors keeps the 9 blocks x 4 scenes from false
+// alarms while a real bias of a few percent shows.
+TEST_F(GuidedGraph, UnbiasedOnEveryProvidedScene) {
+  constexpr uint32_t kW = 32, kH = 18, kFrames = 64, kBlocks = 3;
+  for (const char* name : {"cornell-box", "sponza", "sponza-glossy", "shaderball"}) {
+    SCOPED_TRACE(name);
+    GpuScene scene(device, providedScene(name));
+    std::vector<std::vector<double>> perFrame[2];
+    for (int guided = 0; guided < 2; ++guided) {
+      auto graph = build(scene, shippedGraph(guided ? "pg" : "pt", {}), kW, kH, 7 + guided);
+      for (uint32_t f = 0; f < kFrames; ++f) {
+        graph->execute();
+        std::vector<float> c = readTexture(device, graph->texture("trace.color"));
+        std::vector<double> blocks(kBlocks * kBlocks, 0.0);
+        for (uint32_t y = 0; y < kH; ++y) {
+          for (uint32_t x = 0; x < kW; ++x) {
+            const float* p = &c[(size_t(y) * kW + x) * 4];
+            ASSERT_TRUE(std::isfinite(p[0]) && std::isfinite(p[1]) && std::isfinite(p[2]));
+            blocks[(y * kBlocks / kH) * kBlocks + x * kBlocks / kW] +=
+                0.2126 * p[0] + 0.7152 * p[1] + 0.0722 * p[2];
+          }
+        }
+        perFrame[guided].push_back(blocks);
+      }
+    }
+    for (uint32_t b = 0; b < kBlocks * kBlocks; ++b) {
+      double mean[2], var[2];
+      for (int g = 0; g < 2; ++g) {
+        double s = 0, s2 = 0;
+        for (const auto& f : perFrame[g]) s += f[b], s2 += f[b] * f[b];
+        mean[g] = s / kFrames;
+        var[g] = std::max(s2 / kFrames - mean[g] * mean[g], 0.0) / (kFrames - 1);
+      }
+      double sigma = std::sqrt(var[0] + var[1]);
+      EXPECT_LE(std::abs(mean[1] - mean[0]), 4.5 * sigma + 1e-6 * mean[0])
+          << "block " << b << ": guided " << mean[1] << ", unguided " << mean[0];
+    }
+  }
+}
+
+// Per-pixel variance over frames once trained: the guided tracer is never noisier than the
+// unguided one (robust MIS), and on the Cornell box's indirect light it is less noisy.
+TEST_F(GuidedGraph, TrainedGuidingIsNoNoisier) {
+  constexpr uint32_t kSize = 32, kTrain = 24, kFrames = 48;
+  GpuScene scene(device, providedScene("cornell-box"));
+  double variance[2];
+  for (int guided = 0; guided < 2; ++guided) {
+    auto graph = build(scene, shippedGraph(guided ? "pg" : "pt", {}), kSize, kSize, 3);
+    for (uint32_t f = 0; f < kTrain; ++f) graph->execute();
+    std::vector<double> s(kSize * kSize, 0.0), s2(kSize * kSize, 0.0);
+    for (uint32_t f = 0; f < kFrames; ++f) {
+      graph->execute();
+      std::vector<float> c = readTexture(device, graph->texture("trace.color"));
+      for (size_t i = 0; i < s.size(); ++i) {
+        double l = 0.2126 * c[4 * i] + 0.7152 * c[4 * i + 1] + 0.0722 * c[4 * i + 2];
+        s[i] += l;
+        s2[i] += l * l;
+      }
+    }
+    double total = 0;
+    for (size_t i = 0; i < s.size(); ++i) {
+      double m = s[i] / kFrames;
+      total += std::max(s2[i] / kFrames - m * m, 0.0);
+    }
+    variance[guided] = total / double(s.size());
+  }
+  RecordProperty("variance_pt", std::to_string(variance[0]));
+  RecordProperty("variance_pg", std::to_string(variance[1]));
+  EXPECT_LT(variance[1], variance[0]) << "guided " << variance[1] << ", unguided " << variance[0];
+}
+
+// 10,000 frames on a small image with the camera moving back and forth (reprojection,
+// rejection and re-training all the time): Accumulate sums every frame's colour and Γ, and a
+// single NaN or Inf in any frame would stay in the sum; π and k are checked along the way.
+TEST_F(GuidedGraph, StaysFiniteAndInRangeOver10000Frames) {
+  auto scene = providedScene("cornell-box");
+  GpuScene gpu(device, scene);
+  std::ifstream in(sourceDir() / "graphs/pg.json");
+  Json j = Json::parse(in);
+  j["passes"]["sumColor"] = {{"type", "Accumulate"}};
+  j["passes"]["sumState"] = {{"type", "Accumulate"}};
+  j["passes"]["sumMoments"] = {{"type", "Accumulate"}};
+  j["edges"].push_back({"trace.color", "sumColor.input"});
+  j["edges"].push_back({"train.mixtureState", "sumState.input"});
+  j["edges"].push_back({"train.mixtureMoments", "sumMoments.input"});
+  for (const char* o : {"sumColor.output", "sumState.output", "sumMoments.output",
+                        "train.mixtureState"})
+    j["outputs"].push_back(o);
+  auto graph = build(gpu, GraphDesc::parse(j.dump(), "pg-sums.json"), 8, 8);
+  Camera base = scene->camera;
+  for (uint32_t f = 0; f < 10000; ++f) {
+    Camera c = base;
+    float t = float(f % 64) / 64.0f;
+    c.position += glm::vec3(0.3f * std::sin(6.2831853f * t), 0.0f, 0.0f);
+    graph->setCamera(c);
+    graph->execute();
+    if ((f + 1) % 2500 == 0) {
+      std::vector<float> state = readTexture(device, graph->texture("train.mixtureState"));
+      for (size_t i = 0; i < state.size() / 4; ++i) {
+        ASSERT_GE(state[4 * i + 1], 0.02f) << "frame " << f;
+        ASSERT_LE(state[4 * i + 1], 0.95f) << "frame " << f;
+        ASSERT_GE(state[4 * i + 2], 0.0f) << "frame " << f;
+        ASSERT_LE(state[4 * i + 2], 10.0f) << "frame " << f;
+      }
+    }
+  }
+  for (const char* sum : {"sumColor.output", "sumState.output", "sumMoments.output"}) {
+    for (float v : readTexture(device, graph->texture(sum)))
+      ASSERT_TRUE(std::isfinite(v)) << sum << " saw a non-finite value";
+  }
+}
+
+}  // namespace
+}  // namespace guidegraph::test
