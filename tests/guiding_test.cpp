@@ -5,10 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <glm/glm.hpp>
 #include <random>
 #include <sstream>
-
-#include <glm/glm.hpp>
 
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/resource.h"
@@ -115,9 +114,9 @@ TEST_F(Guiding, FrameChangeKeepsTheLobeOnItsWorldDirection) {
 
 // Equal normals give equal frames: the state passes unchanged (up to rounding).
 TEST_F(Guiding, FrameChangeUnderTheSameNormalIsTheIdentity) {
-  std::vector<FrameCase> cases{lobeCase({0, 0, 1}, {0, 0, 1}, {0.3f, 0.6f}, {1e-3f, 2e-4f, 5e-4f}),
-                               lobeCase({0.2f, -0.9f, 0.1f}, {0.2f, -0.9f, 0.1f}, {0.7f, 0.2f},
-                                        {2e-3f, -5e-4f, 1e-3f})};
+  std::vector<FrameCase> cases{
+      lobeCase({0, 0, 1}, {0, 0, 1}, {0.3f, 0.6f}, {1e-3f, 2e-4f, 5e-4f}),
+      lobeCase({0.2f, -0.9f, 0.1f}, {0.2f, -0.9f, 0.1f}, {0.7f, 0.2f}, {2e-3f, -5e-4f, 1e-3f})};
   for (const FrameResult& r : run(cases, 0)) {
     ASSERT_EQ(r.flags[0], 1.0f);
     EXPECT_GT(r.directions[0], 1.0f - 1e-6f);
@@ -360,8 +359,8 @@ TEST_F(GuidedGraph, StaysFiniteAndInRangeOver10000Frames) {
   j["edges"].push_back({"trace.color", "sumColor.input"});
   j["edges"].push_back({"train.mixtureState", "sumState.input"});
   j["edges"].push_back({"train.mixtureMoments", "sumMoments.input"});
-  for (const char* o : {"sumColor.output", "sumState.output", "sumMoments.output",
-                        "train.mixtureState"})
+  for (const char* o :
+       {"sumColor.output", "sumState.output", "sumMoments.output", "train.mixtureState"})
     j["outputs"].push_back(o);
   auto graph = build(gpu, GraphDesc::parse(j.dump(), "pg-sums.json"), 8, 8);
   Camera base = scene->camera;

@@ -50,7 +50,9 @@ class GuidedPathTrace : public RenderPass {
     r.addInput("mixtureMoments", "reprojected guiding moments E[X], E[Y], E[X^2], E[Y^2]")
         .format(Format::RGBA32F)
         .ignored(!guiding);
-    r.addInput("mixtureState", "reprojected guiding E[XY], pi, k").format(Format::RGBA32F).ignored(!guiding);
+    r.addInput("mixtureState", "reprojected guiding E[XY], pi, k")
+        .format(Format::RGBA32F)
+        .ignored(!guiding);
   }
 
   void compile(CompileContext& ctx) override {

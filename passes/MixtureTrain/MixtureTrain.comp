@@ -32,6 +32,8 @@ layout(push_constant) uniform Constants {
   uint fixedSamples;   // 0: the adaptive N; otherwise this many VPLs per pixel
   uint window;         // 1: own VPL only; 5: the 5x5 window
   uint allSamples;     // 1: train on guided samples too (the paper's rejected alternative)
+  uint emIterations;   // E and M steps per frame on the batch (1: the paper)
+  uint pad0, pad1, pad2;
 } pc;
 
 // The tile plus apron: hit, pdfs, radiance, flags and the position the VPL was generated at.
@@ -136,7 +138,7 @@ void main() {
     squarePoints[j] = hemisphereToSquareEqualArea(wiLocal);
     brdfPdfs[j] = brdfPdf(m, woLocal, wiLocal);
   }
-  state = guidingEmStep(state, squarePoints, weights, brdfPdfs, count, pc.kMax);
+  state = guidingEmStep(state, squarePoints, weights, brdfPdfs, count, pc.kMax, pc.emIterations);
   imageStore(momentsOut, pixel, state.moments);
   imageStore(stateOut, pixel, state.extra);
 }

@@ -18,6 +18,8 @@ class MixtureTrain : public RenderPass {
     s.addBool("neighbours", true, "train on the VPLs of the 5x5 window, not only the pixel's own");
     s.addBool("allSamples", false,
               "train on guided samples too (the paper found this drives pi to 1: an ablation)");
+    s.addInt("emIterations", 1, 1, 8,
+             "E and M steps per frame on the frame's samples before blending (1: the paper)");
     return s;
   }
 
@@ -43,9 +45,13 @@ class MixtureTrain : public RenderPass {
   void execute(ExecuteContext& ctx) override {
     struct {
       float kMax;
-      uint32_t fixedSamples, window, allSamples;
-    } constants{params().getFloat("kMax"), uint32_t(params().getInt("fixedSamples")),
-                params().getBool("neighbours") ? 5u : 1u, params().getBool("allSamples") ? 1u : 0u};
+      uint32_t fixedSamples, window, allSamples, emIterations, pad[3];
+    } constants{params().getFloat("kMax"),
+                uint32_t(params().getInt("fixedSamples")),
+                params().getBool("neighbours") ? 5u : 1u,
+                params().getBool("allSamples") ? 1u : 0u,
+                uint32_t(params().getInt("emIterations")),
+                {}};
     program_->setConstants(constants);
     program_->set("frameData", *ctx.frameData);
     program_->set("posW", ctx.texture("posW"));

@@ -38,8 +38,8 @@ class Reproject : public RenderPass {
   }
 
   void compile(CompileContext& ctx) override {
-    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
-                                                "Reproject/Reproject.comp", ctx.defines);
+    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders, "Reproject/Reproject.comp",
+                                                ctx.defines);
   }
 
   void execute(ExecuteContext& ctx) override {
@@ -51,8 +51,8 @@ class Reproject : public RenderPass {
                 ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW") ? 1u : 0u};
     program_->setConstants(constants);
     program_->set("frameData", *ctx.frameData);
-    for (const char* name : {"mvec", "posW", "normW", "prevPosW", "prevNormW", "prevMoments",
-                             "prevState"}) {
+    for (const char* name :
+         {"mvec", "posW", "normW", "prevPosW", "prevNormW", "prevMoments", "prevState"}) {
       program_->set(name, ctx.texture(name));
     }
     program_->set("momentsOut", ctx.texture("moments"));

@@ -124,60 +124,64 @@ uint guidingSampleCount(float k, float kMax) {
 // One EM step over `count` samples at square points x[i] with weights w[i] and the BRDF's
 // solid-angle density brdfPdf[i] there, blended into the history with alpha = 0.7^k (the
 // paper's equation 4, read as the weight of the new estimate: a new history, k = 0, is the
-// new estimate, an old one moves slowly). Samples with non-finite or non-positive weights
-// are ignored; weights are scaled by their maximum, so 1e-30 and 1e30 train alike; a batch
-// with no usable weight leaves the state unchanged.
+// new estimate, an old one moves slowly). `iterations` > 1 repeats the E and M steps on the
+// batch before blending (1 is the paper's single step). Samples with non-finite or
+// non-positive weights are ignored; weights are scaled by their maximum, so 1e-30 and 1e30
+// train alike; a batch with no usable weight leaves the state unchanged.
 GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
                            float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
-                           uint count, float kMax) {
+                           uint count, float kMax, uint iterations) {
   count = min(count, GUIDING_MAX_SAMPLES);
   float maxWeight = 0.0;
   for (uint i = 0u; i < count; ++i) {
     bool usable = isFiniteFloat(w[i]) && w[i] > 0.0 && all(greaterThanEqual(x[i], vec2(0.0))) &&
                   all(lessThanEqual(x[i], vec2(1.0))) && isFiniteFloat(brdfPdfs[i]);
-    if (usable) maxWeight = max(maxWeight, w[i]);
+    w[i] = usable ? w[i] : 0.0;
+    maxWeight = max(maxWeight, w[i]);
   }
   if (!(maxWeight > 0.0)) return state;
-  GuidingLobe lobe = lobeOf(state);
   // A history that never trained has no lobe yet: its first step is the weighted moments
-  // with every sample assigned to the Gaussian.
+  // with every sample assigned to the Gaussian, and pi stays at its initial value.
   bool untrained = state.extra.z < 0.5;
-  float pi = clamp(state.extra.y, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
-  float total = 0.0, gaussian = 0.0;
-  vec4 moments = vec4(0.0);
-  float momentXY = 0.0;
-  for (uint i = 0u; i < count; ++i) {
-    bool usable = isFiniteFloat(w[i]) && w[i] > 0.0 && all(greaterThanEqual(x[i], vec2(0.0))) &&
-                  all(lessThanEqual(x[i], vec2(1.0))) && isFiniteFloat(brdfPdfs[i]);
-    if (!usable) continue;
-    float weight = w[i] / maxWeight;
-    // E-step: the posterior that the Gaussian (not the BRDF) explains this sample, both
-    // densities per unit solid angle.
-    float g = pi * gaussianSquarePdf(lobe, x[i]) * INV_TWO_PI;
-    float b = (1.0 - pi) * max(brdfPdfs[i], 0.0);
-    float posterior = untrained ? 1.0 : (g + b > 0.0 ? g / (g + b) : 0.5);
-    total += weight;
-    gaussian += weight * posterior;
-    float wp = weight * posterior;
-    moments += wp * vec4(x[i], x[i] * x[i]);
-    momentXY += wp * x[i].x * x[i].y;
-  }
-  GuidingState next;
-  if (gaussian > 0.0) {
-    next.moments = moments / gaussian;
-    next.extra = vec4(momentXY / gaussian, untrained ? pi : gaussian / total, 0.0, 0.0);
-  } else {
-    // The lobe explains none of the samples: EM's pi goes to 0 and the moments have no new
-    // estimate, so they keep theirs. Without this a too-narrow lobe could never recover.
-    next.moments = state.moments;
-    next.extra = vec4(state.extra.x, 0.0, 0.0, 0.0);
+  GuidingState next = state;
+  for (uint iteration = 0u; iteration < max(iterations, 1u); ++iteration) {
+    GuidingLobe lobe = lobeOf(next);
+    float pi = clamp(next.extra.y, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
+    float total = 0.0, gaussian = 0.0;
+    vec4 moments = vec4(0.0);
+    float momentXY = 0.0;
+    for (uint i = 0u; i < count; ++i) {
+      if (w[i] == 0.0) continue;
+      float weight = w[i] / maxWeight;
+      // E-step: the posterior that the Gaussian (not the BRDF) explains this sample, both
+      // densities per unit solid angle.
+      float g = pi * gaussianSquarePdf(lobe, x[i]) * INV_TWO_PI;
+      float b = (1.0 - pi) * max(brdfPdfs[i], 0.0);
+      float posterior = untrained ? 1.0 : (g + b > 0.0 ? g / (g + b) : 0.5);
+      total += weight;
+      gaussian += weight * posterior;
+      float wp = weight * posterior;
+      moments += wp * vec4(x[i], x[i] * x[i]);
+      momentXY += wp * x[i].x * x[i].y;
+    }
+    if (gaussian > 0.0) {
+      next.moments = moments / gaussian;
+      next.extra = vec4(momentXY / gaussian, untrained ? pi : gaussian / total, 0.0, 0.0);
+    } else {
+      // The lobe explains none of the samples: EM's pi goes to 0 and the moments have no new
+      // estimate, so they keep theirs. Without this a too-narrow lobe could never recover.
+      next.extra.y = 0.0;
+      break;
+    }
+    if (untrained) break;
   }
   float k = state.extra.z;
   float alpha = pow(0.7, k);
   GuidingState blended;
   blended.moments = mix(state.moments, next.moments, alpha);
   blended.extra.x = mix(state.extra.x, next.extra.x, alpha);
-  blended.extra.y = clamp(mix(state.extra.y, next.extra.y, alpha), GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
+  blended.extra.y =
+      clamp(mix(state.extra.y, next.extra.y, alpha), GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
   blended.extra.z = min(k + 1.0, kMax);
   blended.extra.w = 0.0;
   return guidingStateFinite(blended) ? blended : state;

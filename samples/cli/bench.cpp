@@ -83,19 +83,26 @@ RayRates measureRays(Device& device, ShaderLibrary& shaders, GpuScene& scene, ui
   return {double(w) * h / (median(camera) * 1e-3), double(origins) / (median(incoherent) * 1e-3)};
 }
 
-struct FrameTiming {
-  double frameMs = 0;
-  std::vector<std::pair<std::string, double>> passMs;
-};
+std::vector<std::string> split(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+}  // namespace
 
 FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& shaders,
-                         GpuScene& scene, const std::string& graphFile, uint32_t w, uint32_t h,
-                         int warmup, int frames) {
+                         GpuScene& scene, const GraphDesc& desc, uint32_t w, uint32_t h, int warmup,
+                         int frames) {
   GraphOptions options;
   options.width = w;
   options.height = h;
   options.scene = &scene;
-  Graph graph(device, registry, shaders, GraphDesc::load(graphFile), options);
+  Graph graph(device, registry, shaders, desc, options);
   std::vector<double> frame;
   std::vector<std::vector<double>> passes(graph.executionOrder().size());
   for (int f = 0; f < warmup + frames; ++f) {
@@ -111,24 +118,13 @@ FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& 
   return t;
 }
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
-}  // namespace
-
 int bench(const CommonOptions& common, const BenchOptions& options) {
   Device device(deviceOptions(common));
   PassRegistry registry;
   loadPlugins(registry, common);
   auto shaders = ShaderLibrary::createDefault();
-  std::string graph = graphsDir() + "/pt.json";
+  GraphDesc graph = GraphDesc::load(graphsDir() + "/pt.json");
+  GraphDesc guided = GraphDesc::load(graphsDir() + "/pg.json");
   std::vector<std::string> sizes = split(options.sizes);
 
   std::ostringstream md, csv;
@@ -139,7 +135,12 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
      << options.commandLine << "\n```\n\n";
   csv << "scene,triangles,bvh_build_ms,size,frame_ms,gbuffer_ms,trace_ms,tonemap_ms,camera_mrays_s,"
          "incoherent_mrays_s\n";
-  std::ostringstream frames, rays, permutations;
+  std::ostringstream frames, rays, permutations, guiding;
+  guiding << "| scene | size | pt frame ms | pg frame ms | PG/PT | pg trace ms | reproject ms | "
+             "train ms | pt trace ms |\n|---|---|---|---|---|---|---|---|---|\n";
+  std::ostringstream guidingCsv;
+  guidingCsv
+      << "scene,size,pt_frame_ms,pg_frame_ms,pg_trace_ms,reproject_ms,train_ms,pt_trace_ms\n";
   frames << "| scene | size | frame ms | gbuffer ms | trace ms | tonemap ms "
             "|\n|---|---|---|---|---|---|\n";
   rays << "| scene | triangles | BVH build ms | camera Mrays/s | incoherent Mrays/s "
@@ -173,6 +174,29 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
           << pass("tonemap") << "," << r.cameraRaysPerSecond * 1e-6 << ","
           << r.incoherentRaysPerSecond * 1e-6 << "\n";
       std::fprintf(stderr, "bench: %s %s: %.1f ms/frame\n", name.c_str(), size.c_str(), t.frameMs);
+      if (options.guiding) {
+        // The guided twin in the same run, timed once its mixtures have trained (16 frames),
+        // since how often the lobe is sampled changes the trace's cost.
+        FrameTiming g = measureGraph(device, registry, *shaders, gpu, guided, w, h,
+                                     options.warmup + 16, options.frames);
+        auto gpass = [&](const std::string& n) {
+          for (auto& [p, ms] : g.passMs) {
+            if (p == n) return ms;
+          }
+          return 0.0;
+        };
+        char row[256];
+        std::snprintf(row, sizeof row,
+                      "| %s | %s | %.2f | %.2f | %.3f | %.2f | %.2f | %.2f | %.2f |\n",
+                      name.c_str(), size.c_str(), t.frameMs, g.frameMs, g.frameMs / t.frameMs,
+                      gpass("trace"), gpass("reproject"), gpass("train"), pass("trace"));
+        guiding << row;
+        guidingCsv << name << "," << size << "," << t.frameMs << "," << g.frameMs << ","
+                   << gpass("trace") << "," << gpass("reproject") << "," << gpass("train") << ","
+                   << pass("trace") << "\n";
+        std::fprintf(stderr, "bench: %s %s guided: %.1f ms/frame\n", name.c_str(), size.c_str(),
+                     g.frameMs);
+      }
     }
     if (name == "cornell-box") {
       // Shader permutations: the scene's own features against every feature compiled in.
@@ -206,8 +230,15 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
        << "| build | feature defines | compile ms | trace ms |\n|---|---|---|---|\n"
        << permutations.str();
   }
+  if (options.guiding) {
+    md << "\n## Guiding overhead\n\n`graphs/pg.json` against its unguided twin `graphs/pt.json` "
+          "in the same run, the guided graph timed after 16 training frames. PG/PT is the frame "
+          "time ratio.\n\n"
+       << guiding.str();
+  }
   std::filesystem::path out(options.out);
   if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+  if (options.guiding) std::ofstream(out.string() + "-guiding.csv") << guidingCsv.str();
   std::ofstream(out.string() + ".md") << md.str();
   std::ofstream(out.string() + ".csv") << csv.str();
   std::fputs(md.str().c_str(), stdout);

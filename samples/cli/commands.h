@@ -35,6 +35,8 @@ namespace guidegraph {
 class Device;
 class GraphDesc;
 class PassRegistry;
+class ShaderLibrary;
+class GpuScene;
 struct DeviceOptions;
 }  // namespace guidegraph
 namespace guidegraph::cli {
@@ -66,8 +68,24 @@ struct BenchOptions {
   int warmup = 2;
   int frames = 5;
   std::string out = "docs/results/pt-performance";
+  bool guiding = true;  // also time graphs/pg.json against graphs/pt.json
   std::string commandLine;
 };
+
+// Median GPU time of a graph's frame and of each pass, after `warmup` untimed frames.
+struct FrameTiming {
+  double frameMs = 0;
+  std::vector<std::pair<std::string, double>> passMs;
+  double pass(const std::string& name) const {
+    for (const auto& [p, ms] : passMs) {
+      if (p == name) return ms;
+    }
+    return 0.0;
+  }
+};
+FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& shaders,
+                         GpuScene& scene, const GraphDesc& desc, uint32_t w, uint32_t h, int warmup,
+                         int frames);
 
 int render(const CommonOptions& common, const RenderOptions& options);
 int bench(const CommonOptions& common, const BenchOptions& options);

@@ -60,6 +60,7 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--frames", bench.frames, "timed frames (the median is reported)")
       ->check(CLI::PositiveNumber);
   benchCmd->add_option("--out", bench.out, "output path without extension (.md, .csv)");
+  benchCmd->add_flag("!--no-guiding", bench.guiding, "skip timing graphs/pg.json against pt.json");
 
   std::string compareRef, compareTest, compareMetric = "flip", compareMap;
   CLI::App* compareCmd =

@@ -38,6 +38,13 @@ struct Spec {
   uint32_t trainFrames = 0;
   float fps = 2.0f;
   std::vector<std::string> referenceParams;  // overrides of graphs/reference.json
+  // Cost at larger sizes: these configurations' per-pass GPU times, each size, same run.
+  std::vector<std::string> costSizes, costConfigs;
+  uint32_t costFrames = 5;
+  // A zoomed inset of the reference and the first two configurations (frame, FLIP map), like
+  // the paper's Figure 3: x, y, w, h in pixels of the bench size; empty: none.
+  std::vector<uint32_t> crop;
+  uint32_t cropScale = 4;
   std::vector<std::string> scenes;
   std::vector<Config> configs;
 };
@@ -77,6 +84,25 @@ Spec loadSpec(const std::filesystem::path& file) {
   s.frames = std::max(1u, field<uint32_t>(j, f, "frames", s.frames));
   s.movingFrames = field<uint32_t>(j, f, "movingFrames", s.movingFrames);
   s.trainFrames = field<uint32_t>(j, f, "trainFrames", s.trainFrames);
+  s.costFrames = std::max(1u, field<uint32_t>(j, f, "costFrames", s.costFrames));
+  s.cropScale = std::max(1u, field<uint32_t>(j, f, "cropScale", s.cropScale));
+  if (j.contains("crop")) {
+    const Json& c = j["crop"];
+    if (!c.is_array() || c.size() != 4) throw Error(f + ": crop: expected [x, y, width, height]");
+    for (const auto& v : c) s.crop.push_back(v.get<uint32_t>());
+    if (s.crop[2] == 0 || s.crop[3] == 0 || s.crop[0] + s.crop[2] > s.width ||
+        s.crop[1] + s.crop[3] > s.height)
+      throw Error(f + ": crop: the box must lie inside the bench size");
+  }
+  for (const char* key : {"costSizes", "costConfigs"}) {
+    if (!j.contains(key)) continue;
+    if (!j[key].is_array()) throw Error(f + ": " + key + ": expected an array of strings");
+    for (const auto& v : j[key]) {
+      if (!v.is_string()) throw Error(f + ": " + key + ": expected an array of strings");
+      (std::string(key) == "costSizes" ? s.costSizes : s.costConfigs)
+          .push_back(v.get<std::string>());
+    }
+  }
   if (j.contains("referenceParams")) {
     if (!j["referenceParams"].is_array())
       throw Error(f + ": referenceParams: expected an array of \"pass.name=value\" strings");
@@ -104,6 +130,16 @@ Spec loadSpec(const std::filesystem::path& file) {
       for (const auto& p : c["params"]) config.params.push_back(p.get<std::string>());
     }
     s.configs.push_back(config);
+  }
+  for (const std::string& name : s.costConfigs) {
+    bool known = false;
+    for (const Config& c : s.configs) known = known || c.name == name;
+    if (!known) throw Error(f + ": costConfigs: no configuration named '" + name + "'");
+  }
+  for (const std::string& size : s.costSizes) {
+    unsigned w = 0, h = 0;
+    if (std::sscanf(size.c_str(), "%ux%u", &w, &h) != 2 || !w || !h)
+      throw Error(f + ": costSizes: '" + size + "': expected WxH");
   }
   return s;
 }
@@ -172,6 +208,14 @@ Image sideBySide(const std::vector<std::vector<float>>& images, uint32_t w, uint
   return out;
 }
 
+std::filesystem::path venvPython() {
+  return std::filesystem::path(graphsDir()) / ".." / ".venv" / "bin" / "python";
+}
+
+std::filesystem::path scriptPath(const std::string& name) {
+  return std::filesystem::path(graphsDir()) / ".." / "scripts" / name;
+}
+
 // The typical frame: the median of each metric over frames.
 ErrorMetrics medianMetrics(const std::vector<ErrorMetrics>& frames) {
   auto medianOf = [&](double ErrorMetrics::*m) {
@@ -210,8 +254,8 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
      << spec.height << "; references: " << spec.referenceSpp
      << " spp of graphs/reference.json (cached by input hash). Times are medians of GPU "
         "timestamps over "
-     << spec.frames << " frames after " << spec.warmup << " warm-up frames and "
-     << spec.trainFrames << " training frames, for the configuration's own passes. Errors: FLIP (LDR, 67 ppd), "
+     << spec.frames << " frames after " << spec.warmup << " warm-up frames and " << spec.trainFrames
+     << " training frames, for the configuration's own passes. Errors: FLIP (LDR, 67 ppd), "
         "HDR-FLIP, relMSE (eps 0.01), against the reference.\n\nRegenerate with:\n\n```\n"
      << "build/bin/guidegraph bench-quality " << specFile << " --out " << outDir << "\n```\n";
 
@@ -302,8 +346,8 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
           double ms = 0;
           for (const PassTiming& t : moving.lastTimings()) ms += isBenchPass(t.pass) ? 0.0 : t.ms;
           movingErrors.push_back(errorMeasureMeans(device, moving, "benchFrameError"));
-          rows.push_back({"frame", sceneName, config.name, "moving", f, 1, 0, ms,
-                          movingErrors.back()});
+          rows.push_back(
+              {"frame", sceneName, config.name, "moving", f, 1, 0, ms, movingErrors.back()});
         }
         summary.moving = medianMetrics(movingErrors);
       }
@@ -349,12 +393,62 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
       }
       md << "\n";
     }
+    if (!spec.costSizes.empty() && !spec.costConfigs.empty()) {
+      md << "\n| config | size | frame ms | frame / first config | passes (ms) "
+            "|\n|---|---|---|---|---|\n";
+      for (const std::string& size : spec.costSizes) {
+        unsigned w = 0, h = 0;
+        std::sscanf(size.c_str(), "%ux%u", &w, &h);
+        double baseline = 0;
+        for (const std::string& name : spec.costConfigs) {
+          const Config& config = *std::find_if(spec.configs.begin(), spec.configs.end(),
+                                               [&](const Config& c) { return c.name == name; });
+          GraphDesc desc = GraphDesc::load(std::filesystem::path(graphsDir()) / config.graph);
+          applyParams(desc, config.params, registry);
+          // Timed after the training frames, since how often a lobe is sampled changes the
+          // trace's cost.
+          FrameTiming t = measureGraph(device, registry, *shaders, gpu, desc, w, h,
+                                       int(spec.warmup + spec.trainFrames), int(spec.costFrames));
+          if (baseline == 0) baseline = t.frameMs;
+          std::string passes;
+          for (const auto& [p, ms] : t.passMs) {
+            char item[96];
+            std::snprintf(item, sizeof item, "%s%s %.2f", passes.empty() ? "" : ", ", p.c_str(),
+                          ms);
+            passes += item;
+          }
+          std::snprintf(line, sizeof line, "| %s | %s | %.2f | %.3f | %s |\n", name.c_str(),
+                        size.c_str(), t.frameMs, t.frameMs / baseline, passes.c_str());
+          md << line;
+        }
+      }
+    }
     Image strip = sideBySide(panels, spec.width, spec.height);
     std::string stripName = spec.name + "-" + sceneName + ".png";
     saveImage(out / stripName, strip);
     md << "\n![" << sceneName << "](" << stripName << ")\n\nLeft to right: ";
     for (size_t i = 0; i < panelNames.size(); ++i) md << (i ? ", " : "") << panelNames[i];
     md << ".\n";
+    if (!spec.crop.empty()) {
+      std::string cropName = spec.name + "-" + sceneName + "-crop.png";
+      std::vector<std::string> command{venvPython().string(), scriptPath("crop_panels.py").string(),
+                                       (out / stripName).string(), std::to_string(spec.width),
+                                       std::to_string(spec.height)};
+      for (uint32_t v : spec.crop) command.push_back(std::to_string(v));
+      command.push_back(std::to_string(spec.cropScale));
+      command.push_back((out / cropName).string());
+      size_t shown = std::min<size_t>(panelNames.size(), 5);
+      for (size_t i = 0; i < shown; ++i) command.push_back(std::to_string(i));
+      std::string line;
+      for (const std::string& c : command) line += (line.empty() ? "" : " ") + c;
+      if (std::filesystem::exists(venvPython()) && std::system(line.c_str()) == 0) {
+        md << "\n![" << sceneName << " crop](" << cropName << ")\n\nZoomed (" << spec.cropScale
+           << "x, pixels " << spec.crop[0] << "," << spec.crop[1] << " size " << spec.crop[2] << "x"
+           << spec.crop[3] << "): ";
+        for (size_t i = 0; i < shown; ++i) md << (i ? ", " : "") << panelNames[i];
+        md << ".\n";
+      }
+    }
   }
 
   std::ofstream csv(out / (spec.name + ".csv"));
@@ -365,10 +459,8 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
         << "," << r.e.relMse << "," << r.e.mse << "\n";
   }
   csv.close();
-  std::filesystem::path python =
-      std::filesystem::path(graphsDir()) / ".." / ".venv" / "bin" / "python";
-  std::filesystem::path script =
-      std::filesystem::path(graphsDir()) / ".." / "scripts" / "plot_bench.py";
+  std::filesystem::path python = venvPython();
+  std::filesystem::path script = scriptPath("plot_bench.py");
   std::string prefix = (out / spec.name).string();
   std::string command = python.string() + " " + script.string() + " " + prefix + ".csv " + prefix;
   if (std::filesystem::exists(python) && std::system(command.c_str()) == 0) {

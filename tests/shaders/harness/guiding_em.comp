@@ -51,7 +51,7 @@ void main() {
     if (pc.mode == 0u && f % 89u == 0u) {
       for (uint i = 0u; i < n; ++i) x[i] = vec2(0.25, 0.75);
     }
-    state = guidingEmStep(state, x, w, p, n, 10.0);
+    state = guidingEmStep(state, x, w, p, n, 10.0, 1u);
     GuidingLobe lobe = lobeOf(state);
     bool ok = guidingStateFinite(state) && state.extra.y >= GUIDING_MIN_WEIGHT * 0.999 &&
               state.extra.y <= GUIDING_MAX_WEIGHT * 1.001 && state.extra.z >= 0.0 &&
