@@ -7,7 +7,6 @@
 #include <fstream>
 #include <glm/glm.hpp>
 #include <random>
-#include <sstream>
 
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/resource.h"
@@ -246,7 +245,10 @@ TEST_F(GuidedGraph, FirstFrameEqualsTheUnguidedFrame) {
   std::vector<float> b = readTexture(device, pg->texture("trace.color"));
   EXPECT_EQ(a, b);
   // And once trained, it differs (the lobe is in use).
-  for (int f = 0; f < 4; ++f) pg->execute(), pt->execute();
+  for (int f = 0; f < 4; ++f) {
+    pg->execute();
+    pt->execute();
+  }
   EXPECT_NE(readTexture(device, pt->texture("trace.color")),
             readTexture(device, pg->texture("trace.color")));
 }
@@ -303,7 +305,10 @@ TEST_F(GuidedGraph, UnbiasedOnEveryProvidedScene) {
       double mean[2], var[2];
       for (int g = 0; g < 2; ++g) {
         double s = 0, s2 = 0;
-        for (const auto& f : perFrame[g]) s += f[b], s2 += f[b] * f[b];
+        for (const auto& f : perFrame[g]) {
+          s += f[b];
+          s2 += f[b] * f[b];
+        }
         mean[g] = s / kFrames;
         var[g] = std::max(s2 / kFrames - mean[g] * mean[g], 0.0) / (kFrames - 1);
       }

@@ -1058,16 +1058,25 @@ void Graph::record(VkCommandBuffer cmd) {
   ++frame_;
 }
 
+namespace {
+
+// The import a bind call names, or an error listing the graph's imports.
+const GraphDesc::Import* findImportOrThrow(const GraphDesc& desc, const std::string& name,
+                                           const std::string& where) {
+  const GraphDesc::Import* import = desc.findImport(name);
+  if (import) return import;
+  std::string known;
+  for (const auto& d : desc.imports) known += (known.empty() ? "" : ", ") + d.name;
+  throw Error(where + "no such import (" +
+              (known.empty() ? "the graph declares none" : "imports are: " + known) + ")");
+}
+
+}  // namespace
+
 void Graph::bindImport(const std::string& name, const ExternalTexture& texture) {
   Impl& g = *impl_;
-  const GraphDesc::Import* import = desc_.findImport(name);
   std::string where = g.file + ": import '" + name + "': ";
-  if (!import) {
-    std::string known;
-    for (const auto& d : desc_.imports) known += (known.empty() ? "" : ", ") + d.name;
-    throw Error(where + "no such import (" +
-                (known.empty() ? "the graph declares none" : "imports are: " + known) + ")");
-  }
+  const GraphDesc::Import* import = findImportOrThrow(desc_, name, where);
   if (import->kind != ResourceKind::Texture)
     throw Error(where + "is a buffer import; bind an ExternalBuffer");
   if (!texture.image || !texture.view) throw Error(where + "image and view must be set");
@@ -1104,14 +1113,8 @@ void Graph::bindImport(const std::string& name, const ExternalTexture& texture) 
 
 void Graph::bindImport(const std::string& name, const ExternalBuffer& buffer) {
   Impl& g = *impl_;
-  const GraphDesc::Import* import = desc_.findImport(name);
   std::string where = g.file + ": import '" + name + "': ";
-  if (!import) {
-    std::string known;
-    for (const auto& d : desc_.imports) known += (known.empty() ? "" : ", ") + d.name;
-    throw Error(where + "no such import (" +
-                (known.empty() ? "the graph declares none" : "imports are: " + known) + ")");
-  }
+  const GraphDesc::Import* import = findImportOrThrow(desc_, name, where);
   if (import->kind != ResourceKind::Buffer)
     throw Error(where + "is a texture import; bind an ExternalTexture");
   if (!buffer.buffer) throw Error(where + "buffer must be set");
