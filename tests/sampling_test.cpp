@@ -1208,6 +1208,35 @@ TEST_F(GuidedMixture, SamplingMatchesTheMixturePdf) {
   }
 }
 
+// The mixture where the BRDF is hardest to mix with: a grazing view (85 degrees) over a rough
+// conductor, and a glossy dielectric (roughness 0.15, as in Glossy Sponza) whose peaked
+// specular lobe the Gaussian must not break. (Below ~0.1 the chart's quadrature cannot resolve
+// the GGX peak; the mixture code is the same.)
+TEST_F(GuidedMixture, SamplingMatchesThePdfAtGrazingViewAndOnGlossy) {
+  Material conductor;
+  conductor.metallic = 1.0f;
+  conductor.roughness = 0.4f;
+  Material glossy;
+  glossy.roughness = 0.15f;
+  struct Case {
+    const char* name;
+    Material m;
+    double thetaO;
+    Chart chart;
+  } cases[] = {{"grazing view, rough conductor", conductor, 85.0, kDirectionChart},
+               {"glossy dielectric", glossy, 40.0, kDirectionChart}};
+  for (const Case& k : cases) {
+    DirectionConstants c = directionConstants(kGuided, k.m, k.thetaO, k.chart);
+    c.lobeMeanWeight[0] = 0.35f;
+    c.lobeMeanWeight[1] = 0.6f;
+    c.lobeMeanWeight[2] = 0.5f;
+    c.lobeCovariance[0] = 0.01f;
+    c.lobeCovariance[1] = 0.002f;
+    c.lobeCovariance[2] = 0.01f;
+    expectChiSquarePasses(c, std::string("guided mixture, ") + k.name);
+  }
+}
+
 // All samples in one direction, or on a line: the moments give a singular covariance, which
 // the regularisation keeps invertible with a bounded, finite density.
 TEST_F(GuidedMixture, DegenerateMomentsGiveARegularisedLobe) {
