@@ -274,6 +274,40 @@ TEST_F(GuidedGraph, StaticCameraKeepsAndTrainsHistory) {
   EXPECT_GE(trained, geometry * 95 / 100);
 }
 
+// On glossy surfaces the learned lobe follows the view, so a camera move that turns the view
+// direction starts their history again; view-independent (diffuse) history survives it.
+TEST_F(GuidedGraph, GlossyHistoryRestartsWhenTheViewTurns) {
+  auto scene = providedScene("cornell-box");
+  GpuScene gpu(device, scene);
+  auto trainedAfterMove = [&](double glossyRoughness) {
+    auto pg = build(gpu,
+                    shippedGraph("pg", {"train.mixtureState", "gbuffer.posW"},
+                                 {{"reproject", "glossyRoughness", glossyRoughness}}),
+                    32, 32);
+    Camera c = scene->camera;
+    for (int f = 0; f < 12; ++f) pg->execute();
+    // One unit sideways: the box (5.5 units wide, 8 to 14 away) turns by 4 to 7 degrees.
+    glm::vec3 side(1.0f, 0.0f, 0.0f);
+    c.position += side;
+    c.target += side;
+    pg->setCamera(c);
+    pg->execute();
+    std::vector<float> state = readTexture(device, pg->texture("train.mixtureState"));
+    std::vector<float> pos = readTexture(device, pg->texture("gbuffer.posW"));
+    size_t geometry = 0, trained = 0;
+    for (size_t i = 0; i < state.size() / 4; ++i) {
+      if (pos[4 * i + 3] == 0.0f) continue;
+      ++geometry;
+      trained += state[4 * i + 2] >= 9.0f;
+    }
+    return double(trained) / double(std::max<size_t>(geometry, 1));
+  };
+  // Every material counts as glossy: nearly all history restarts (k <= 1 after the move).
+  EXPECT_LT(trainedAfterMove(1.5), 0.05);
+  // None does: the same move keeps most of it (only disoccluded pixels start again).
+  EXPECT_GT(trainedAfterMove(0.0), 0.8);
+}
+
 // Per-block means of many frames of the guided tracer against the unguided one (same path
 // depth): equal within their confidence intervals on every provided scene. Each block's
 // per-frame mean is one sample; 4.5 standard errors keeps the 9 blocks x 4 scenes from false

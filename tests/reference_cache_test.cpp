@@ -63,5 +63,28 @@ TEST_F(ReferenceCacheTest, ReusedWhenNothingChangedAndRerenderedWhenSomethingDid
   EXPECT_NE(c.key(request()), before);
 }
 
+// The key covers the shaders the reference graph compiles (passes/common/ and its passes'
+// folders), not the folders of passes it never runs.
+TEST_F(ReferenceCacheTest, KeyFollowsOnlyTheReferenceGraphsShaders) {
+  std::filesystem::path root = tempDir("reference-shaders");
+  for (const char* f : {"common", "GuidedPathTrace", "Reproject"})
+    std::filesystem::create_directories(root / f);
+  auto write = [&](const char* file, const char* text) { std::ofstream(root / file) << text; };
+  write("common/math.glsl", "// 1");
+  write("GuidedPathTrace/GuidedPathTrace.comp", "// 1");
+  write("Reproject/Reproject.comp", "// 1");
+  auto key = [&] {
+    return cli::ReferenceCache(folder, sourceDir() / "graphs/reference.json", root).key(request());
+  };
+  std::string base = key();
+  write("Reproject/Reproject.comp", "// 2");
+  EXPECT_EQ(key(), base) << "Reproject is not in graphs/reference.json";
+  write("GuidedPathTrace/GuidedPathTrace.comp", "// 2");
+  std::string traced = key();
+  EXPECT_NE(traced, base);
+  write("common/math.glsl", "// 2");
+  EXPECT_NE(key(), traced);
+}
+
 }  // namespace
 }  // namespace guidegraph::test

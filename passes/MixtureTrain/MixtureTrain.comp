@@ -33,7 +33,9 @@ layout(push_constant) uniform Constants {
   uint window;         // 1: own VPL only; 5: the 5x5 window
   uint allSamples;     // 1: train on guided samples too (the paper's rejected alternative)
   uint emIterations;   // E and M steps per frame on the batch (1: the paper)
-  uint pad0, pad1, pad2;
+  float glossyRoughness;  // below it the material's BRDF is peaked...
+  float glossyMaxWeight;  // ...and pi stays below this
+  uint pad0;
 } pc;
 
 // The tile plus apron: hit, pdfs, radiance, flags and the position the VPL was generated at.
@@ -139,6 +141,9 @@ void main() {
     brdfPdfs[j] = brdfPdf(m, woLocal, wiLocal);
   }
   state = guidingEmStep(state, squarePoints, weights, brdfPdfs, count, pc.kMax, pc.emIterations);
+  // Robustness where the BRDF is peaked: one Gaussian cannot hold both a glossy reflection
+  // and the light around it, and the BRDF share is what covers whatever the lobe misses.
+  if (m.roughness < pc.glossyRoughness) state.extra.y = min(state.extra.y, pc.glossyMaxWeight);
   imageStore(momentsOut, pixel, state.moments);
   imageStore(stateOut, pixel, state.extra);
 }

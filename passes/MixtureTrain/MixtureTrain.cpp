@@ -20,6 +20,10 @@ class MixtureTrain : public RenderPass {
               "train on guided samples too (the paper found this drives pi to 1: an ablation)");
     s.addInt("emIterations", 1, 1, 8,
              "E and M steps per frame on the frame's samples before blending (1: the paper)");
+    s.addFloat("glossyRoughness", 0.5, 0.0, 2.0,
+               "materials with roughness below this are glossy: pi is capped by glossyMaxWeight");
+    s.addFloat("glossyMaxWeight", 0.5, 0.02, 0.95,
+               "the largest mixing weight pi on glossy materials (robustness; 0.95: no cap)");
     return s;
   }
 
@@ -45,13 +49,17 @@ class MixtureTrain : public RenderPass {
   void execute(ExecuteContext& ctx) override {
     struct {
       float kMax;
-      uint32_t fixedSamples, window, allSamples, emIterations, pad[3];
+      uint32_t fixedSamples, window, allSamples, emIterations;
+      float glossyRoughness, glossyMaxWeight;
+      uint32_t pad;
     } constants{params().getFloat("kMax"),
                 uint32_t(params().getInt("fixedSamples")),
                 params().getBool("neighbours") ? 5u : 1u,
                 params().getBool("allSamples") ? 1u : 0u,
                 uint32_t(params().getInt("emIterations")),
-                {}};
+                params().getFloat("glossyRoughness"),
+                params().getFloat("glossyMaxWeight"),
+                0};
     program_->setConstants(constants);
     program_->set("frameData", *ctx.frameData);
     program_->set("posW", ctx.texture("posW"));

@@ -17,12 +17,16 @@ layout(binding = 5, rgba32f) uniform readonly image2D prevMoments;
 layout(binding = 6, rgba32f) uniform readonly image2D prevState;
 layout(binding = 7, rgba32f) uniform writeonly image2D momentsOut;
 layout(binding = 8, rgba32f) uniform writeonly image2D stateOut;
+layout(binding = 9, rgba16f) uniform readonly image2D specRough;
 
 layout(push_constant) uniform Constants {
   float depthThreshold;       // |plane distance| / view distance above which history is rejected
   float normalThreshold;      // cos of the largest normal change kept
   uint transformStatistics;   // 0: keep the old square coordinates (ablation)
   uint historyValid;          // 0 on the first frame and after a reset
+  float viewThreshold;        // cos of the largest view change kept on glossy surfaces
+  float glossyRoughness;      // surfaces below this roughness are view-dependent
+  float pad0, pad1;
 } pc;
 
 void store(ivec2 pixel, GuidingState s) {
@@ -52,6 +56,17 @@ void main() {
   }
   vec3 normal = normalize(imageLoad(normW, pixel).xyz);
   float viewDistance = max(distance(position.xyz, frameData.cameraPosition.xyz), 1e-6);
+  // On a glossy surface the target Li fr cos follows the view: a lobe learned for another
+  // view direction points at the old reflection, and with pi near its maximum the BRDF's own
+  // peak would be left to the small BRDF share (fireflies). Such history starts again.
+  if (imageLoad(specRough, pixel).y < pc.glossyRoughness) {
+    vec3 view = normalize(frameData.cameraPosition.xyz - position.xyz);
+    vec3 previousView = normalize(frameData.previousCameraPosition.xyz - position.xyz);
+    if (!(dot(view, previousView) >= pc.viewThreshold)) {
+      store(pixel, state);
+      return;
+    }
+  }
   // The previous position of this pixel's centre, in texel units (texel centres at .5).
   vec2 previous = (vec2(pixel) + 0.5) / vec2(size) + imageLoad(mvec, pixel).xy;
   vec2 texelPosition = previous * vec2(size) - 0.5;

@@ -19,6 +19,12 @@ class Reproject : public RenderPass {
     s.addBool("transformStatistics", true,
               "move the moments from the old normal's hemisphere frame to the new one "
               "(off: an ablation that reuses the old square coordinates)");
+    s.addFloat("viewThreshold", 0.999, -1.0, 1.0,
+               "on glossy surfaces, reject history when the view direction's cosine to last "
+               "frame's is below this (the learned lobe follows the view there)");
+    s.addFloat(
+        "glossyRoughness", 0.5, 0.0, 2.0,
+        "surfaces with roughness below this count as view-dependent (0: none; above 1: all)");
     return s;
   }
 
@@ -26,6 +32,7 @@ class Reproject : public RenderPass {
     r.addInput("mvec", "motion vectors (previous uv - current uv)").format(Format::RG32F);
     r.addInput("posW", "world position").format(Format::RGBA32F);
     r.addInput("normW", "shading normal").format(Format::RGBA32F);
+    r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
     r.addInput("prevPosW", "last frame's world position (history edge)").format(Format::RGBA32F);
     r.addInput("prevNormW", "last frame's shading normal (history edge)").format(Format::RGBA32F);
     r.addInput("prevMoments", "last frame's trained moments (history edge from MixtureTrain)")
@@ -46,13 +53,18 @@ class Reproject : public RenderPass {
     struct {
       float depthThreshold, normalThreshold;
       uint32_t transformStatistics, historyValid;
-    } constants{params().getFloat("depthThreshold"), params().getFloat("normalThreshold"),
+      float viewThreshold, glossyRoughness, pad[2];
+    } constants{params().getFloat("depthThreshold"),
+                params().getFloat("normalThreshold"),
                 params().getBool("transformStatistics") ? 1u : 0u,
-                ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW") ? 1u : 0u};
+                ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW") ? 1u : 0u,
+                params().getFloat("viewThreshold"),
+                params().getFloat("glossyRoughness"),
+                {}};
     program_->setConstants(constants);
     program_->set("frameData", *ctx.frameData);
-    for (const char* name :
-         {"mvec", "posW", "normW", "prevPosW", "prevNormW", "prevMoments", "prevState"}) {
+    for (const char* name : {"mvec", "posW", "normW", "specRough", "prevPosW", "prevNormW",
+                             "prevMoments", "prevState"}) {
       program_->set(name, ctx.texture(name));
     }
     program_->set("momentsOut", ctx.texture("moments"));

@@ -394,7 +394,9 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
       md << "\n";
     }
     if (!spec.costSizes.empty() && !spec.costConfigs.empty()) {
-      md << "\n| config | size | frame ms | frame / first config | passes (ms) "
+      md << "\nCost at larger sizes: median GPU ms over " << spec.costFrames
+         << " frames after up to 16 training frames.\n"
+         << "\n| config | size | frame ms | frame / first config | passes (ms) "
             "|\n|---|---|---|---|---|\n";
       for (const std::string& size : spec.costSizes) {
         unsigned w = 0, h = 0;
@@ -405,10 +407,11 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
                                                [&](const Config& c) { return c.name == name; });
           GraphDesc desc = GraphDesc::load(std::filesystem::path(graphsDir()) / config.graph);
           applyParams(desc, config.params, registry);
-          // Timed after the training frames, since how often a lobe is sampled changes the
-          // trace's cost.
+          // Timed after up to 16 training frames (k has reached kMax by then), since how
+          // often a lobe is sampled changes the trace's cost.
           FrameTiming t = measureGraph(device, registry, *shaders, gpu, desc, w, h,
-                                       int(spec.warmup + spec.trainFrames), int(spec.costFrames));
+                                       int(spec.warmup + std::min(spec.trainFrames, 16u)),
+                                       int(spec.costFrames));
           if (baseline == 0) baseline = t.frameMs;
           std::string passes;
           for (const auto& [p, ms] : t.passMs) {

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "commands.h"
@@ -33,11 +34,16 @@ std::string fileBytes(const std::filesystem::path& file) {
 ReferenceCache::ReferenceCache(std::filesystem::path folder, std::filesystem::path graph,
                                std::filesystem::path shaderRoot)
     : folder_(std::move(folder)), graph_(std::move(graph)), shaderRoot_(std::move(shaderRoot)) {
-  // Every shader source, in a stable order: a fix in the renderer invalidates references.
+  // The shader sources the reference graph can compile, in a stable order: the shared
+  // passes/common/ and the folder of each pass type it uses. A fix in the renderer
+  // invalidates references; work on a pass the reference never runs does not.
+  std::set<std::string> folders{"common"};
+  for (const GraphDesc::Pass& p : GraphDesc::load(graph_).passes) folders.insert(p.type);
   std::vector<std::filesystem::path> sources;
   for (const auto& entry : std::filesystem::recursive_directory_iterator(shaderRoot_)) {
     std::string ext = entry.path().extension().string();
-    if (entry.is_regular_file() &&
+    std::string folder = std::filesystem::relative(entry.path(), shaderRoot_).begin()->string();
+    if (entry.is_regular_file() && folders.count(folder) &&
         (ext == ".glsl" || ext == ".comp" || ext == ".vert" || ext == ".frag")) {
       sources.push_back(entry.path());
     }
