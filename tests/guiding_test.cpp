@@ -144,7 +144,9 @@ TEST_F(Guiding, FrameChangeHardCasesStayFinite) {
   for (size_t i = 0; i < results.size(); ++i) {
     const FrameResult& r = results[i];
     EXPECT_EQ(r.flags[1], 1.0f) << "case " << i;
-    if (r.flags[0] == 0.0f) EXPECT_EQ(r.flags[2], 1.0f) << "case " << i;
+    if (r.flags[0] == 0.0f) {
+      EXPECT_EQ(r.flags[2], 1.0f) << "case " << i;
+    }
     for (float m : r.moments) EXPECT_TRUE(std::isfinite(m)) << "case " << i;
     // Moments stay a valid (positive semi-definite) second-moment set.
     EXPECT_GE(r.moments[2] - r.moments[0] * r.moments[0], -1e-6f) << "case " << i;

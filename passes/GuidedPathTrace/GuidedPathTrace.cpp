@@ -58,7 +58,8 @@ class GuidedPathTrace : public RenderPass {
   void compile(CompileContext& ctx) override {
     if (!ctx.scene) throw Error("GuidedPathTrace needs a scene (render with --scene)");
     ShaderDefines defines = ctx.defines;
-    if (params().getBool("guiding")) defines["GUIDED_FIRST_BOUNCE"] = "1";
+    if (params().getBool("guiding"))
+      defines.insert_or_assign("GUIDED_FIRST_BOUNCE", std::string("1"));
     program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
                                                 "GuidedPathTrace/GuidedPathTrace.comp", defines);
   }
