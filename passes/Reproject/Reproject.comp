@@ -34,14 +34,16 @@ void store(ivec2 pixel, GuidingState s) {
   imageStore(stateOut, pixel, s.extra);
 }
 
-bool acceptable(ivec2 texel, ivec2 size, vec3 position, vec3 normal, float viewDistance) {
+bool acceptable(ivec2 texel, ivec2 size, vec3 position, vec3 normal, float viewDistance,
+                out vec3 previousNormal) {
+  previousNormal = normal;
   if (any(lessThan(texel, ivec2(0))) || any(greaterThanEqual(texel, size))) return false;
   vec4 previous = imageLoad(prevPosW, texel);
   if (previous.w == 0.0) return false;
   float planeDistance = abs(dot(previous.xyz - position, normal));
   if (!(planeDistance <= pc.depthThreshold * viewDistance)) return false;
-  vec3 previousNormal = imageLoad(prevNormW, texel).xyz;
-  return dot(normalize(previousNormal), normal) >= pc.normalThreshold;
+  previousNormal = normalize(imageLoad(prevNormW, texel).xyz);
+  return dot(previousNormal, normal) >= pc.normalThreshold;
 }
 
 void main() {
@@ -88,12 +90,12 @@ void main() {
   }
   for (int i = 0; i < 4; ++i) {
     ivec2 texel = base + candidates[i];
-    if (!acceptable(texel, size, position.xyz, normal, viewDistance)) continue;
+    vec3 oldNormal;
+    if (!acceptable(texel, size, position.xyz, normal, viewDistance, oldNormal)) continue;
     GuidingState old = GuidingState(imageLoad(prevMoments, texel), imageLoad(prevState, texel));
     if (!guidingStateFinite(old)) break;
     bool kept = true;
     if (pc.transformStatistics != 0u) {
-      vec3 oldNormal = normalize(imageLoad(prevNormW, texel).xyz);
       // Identical normals give identical frames: skip the round trip and its rounding.
       if (oldNormal != normal) kept = guidingChangeFrame(old, oldNormal, normal);
     }

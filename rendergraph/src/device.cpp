@@ -108,7 +108,8 @@ VkPhysicalDeviceFeatures2* DeviceFeatures::chain() {
   return &features2;
 }
 
-void Device::createMessenger() {
+// Warnings and errors of every type go to debugCallback, which records them on this device.
+VkDebugUtilsMessengerCreateInfoEXT Device::messengerCreateInfo() {
   VkDebugUtilsMessengerCreateInfoEXT messengerInfo{
       VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
   messengerInfo.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
@@ -118,6 +119,11 @@ void Device::createMessenger() {
                               VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
   messengerInfo.pfnUserCallback = &Device::debugCallback;
   messengerInfo.pUserData = this;
+  return messengerInfo;
+}
+
+void Device::createMessenger() {
+  VkDebugUtilsMessengerCreateInfoEXT messengerInfo = messengerCreateInfo();
   auto create = reinterpret_cast<PFN_vkCreateDebugUtilsMessengerEXT>(
       vkGetInstanceProcAddr(instance_, "vkCreateDebugUtilsMessengerEXT"));
   if (!create) {
@@ -170,15 +176,7 @@ Device::Device(const DeviceOptions& options)
   app.pEngineName = "guidegraph";
   app.apiVersion = VK_API_VERSION_1_3;
 
-  VkDebugUtilsMessengerCreateInfoEXT messengerInfo{
-      VK_STRUCTURE_TYPE_DEBUG_UTILS_MESSENGER_CREATE_INFO_EXT};
-  messengerInfo.messageSeverity = VK_DEBUG_UTILS_MESSAGE_SEVERITY_WARNING_BIT_EXT |
-                                  VK_DEBUG_UTILS_MESSAGE_SEVERITY_ERROR_BIT_EXT;
-  messengerInfo.messageType = VK_DEBUG_UTILS_MESSAGE_TYPE_GENERAL_BIT_EXT |
-                              VK_DEBUG_UTILS_MESSAGE_TYPE_VALIDATION_BIT_EXT |
-                              VK_DEBUG_UTILS_MESSAGE_TYPE_PERFORMANCE_BIT_EXT;
-  messengerInfo.pfnUserCallback = &Device::debugCallback;
-  messengerInfo.pUserData = this;
+  VkDebugUtilsMessengerCreateInfoEXT messengerInfo = messengerCreateInfo();
 
   VkInstanceCreateInfo instanceInfo{VK_STRUCTURE_TYPE_INSTANCE_CREATE_INFO};
   instanceInfo.flags = instanceFlags;

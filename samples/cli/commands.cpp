@@ -98,6 +98,14 @@ std::string graphsDir() {
   return GUIDEGRAPH_SOURCE_GRAPH_DIR;
 }
 
+std::string venvPython() {
+  return (std::filesystem::path(graphsDir()) / ".." / ".venv" / "bin" / "python").string();
+}
+
+std::string scriptPath(const std::string& name) {
+  return (std::filesystem::path(graphsDir()) / ".." / "scripts" / name).string();
+}
+
 std::string passesDir() {
   std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe").parent_path();
   std::filesystem::path installed = exe / ".." / "share" / "guidegraph" / "shaders";

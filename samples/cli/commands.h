@@ -57,6 +57,9 @@ double median(std::vector<double> values);
 std::string graphsDir();
 // The shader sources (passes/), part of reference cache keys.
 std::string passesDir();
+// The project's Python (.venv, scripts/setup-python.sh) and its plotting scripts (scripts/).
+std::string venvPython();
+std::string scriptPath(const std::string& name);
 
 int benchQuality(const CommonOptions& common, const std::string& specFile,
                  const std::string& outDir);

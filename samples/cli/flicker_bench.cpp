@@ -381,9 +381,8 @@ int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
   }
   stageCsv.close();
 
-  std::filesystem::path root = std::filesystem::path(graphsDir()) / "..";
-  std::filesystem::path python = root / ".venv" / "bin" / "python";
-  std::filesystem::path script = root / "scripts" / "plot_flicker.py";
+  std::filesystem::path python = venvPython();
+  std::filesystem::path script = scriptPath("plot_flicker.py");
   std::string prefix = (out / "flicker").string();
   std::string command =
       python.string() + " " + script.string() + " " + prefix + ".csv " + prefix + " >&2";

@@ -1,8 +1,8 @@
 // guidegraph: render graphs, validate them, list passes. Exit 0 on success, otherwise a
 // one-line reason on stderr and a non-zero code (1 for errors, 2 for bad usage).
-#include <CLI/CLI.hpp>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -92,7 +92,8 @@ int main(int argc, char** argv) {
   flickerCmd->add_option("--graphs", flicker.graphs, "comma-separated graphs (names in graphs/)");
   flickerCmd->add_option("--scenes", flicker.scenes, "comma-separated scene names");
   flickerCmd->add_option("--size", flicker.size, "image size WxH");
-  flickerCmd->add_option("--frames", flicker.frames, "frames per graph")->check(CLI::PositiveNumber);
+  flickerCmd->add_option("--frames", flicker.frames, "frames per graph")
+      ->check(CLI::PositiveNumber);
   flickerCmd->add_option("--reference-spp", flicker.referenceSpp, "samples of the references");
   flickerCmd->add_option("--out", flicker.out, "folder for flicker.md, .csv and .png");
 

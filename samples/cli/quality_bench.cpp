@@ -208,14 +208,6 @@ Image sideBySide(const std::vector<std::vector<float>>& images, uint32_t w, uint
   return out;
 }
 
-std::filesystem::path venvPython() {
-  return std::filesystem::path(graphsDir()) / ".." / ".venv" / "bin" / "python";
-}
-
-std::filesystem::path scriptPath(const std::string& name) {
-  return std::filesystem::path(graphsDir()) / ".." / "scripts" / name;
-}
-
 // The typical frame: the median of each metric over frames.
 ErrorMetrics medianMetrics(const std::vector<ErrorMetrics>& frames) {
   auto medianOf = [&](double ErrorMetrics::*m) {
@@ -434,7 +426,7 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
     md << ".\n";
     if (!spec.crop.empty()) {
       std::string cropName = spec.name + "-" + sceneName + "-crop.png";
-      std::vector<std::string> command{venvPython().string(), scriptPath("crop_panels.py").string(),
+      std::vector<std::string> command{venvPython(), scriptPath("crop_panels.py"),
                                        (out / stripName).string(), std::to_string(spec.width),
                                        std::to_string(spec.height)};
       for (uint32_t v : spec.crop) command.push_back(std::to_string(v));

@@ -127,6 +127,7 @@ class Device {
                                            const VkDebugUtilsMessengerCallbackDataEXT* data,
                                            void* user);
   void pickPhysicalDevice(const std::string& selection);
+  VkDebugUtilsMessengerCreateInfoEXT messengerCreateInfo();
   void createMessenger();
   void queryPhysicalDevice();  // properties, memory, the queue family's timestamps
   void createCommandPool();
