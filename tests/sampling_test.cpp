@@ -1276,14 +1276,16 @@ struct EmResult {
   float flags[4];
 };
 
+// rule: 0 the paper's blend, 1 stepwise EM, 2 stepwise with prior, chi-square fit, pi by the
+// second moment and the outlier clamp (harness/guiding_em.comp).
 std::vector<EmResult> runEm(Device& device, ShaderLibrary& shaders, uint32_t threads,
-                            uint32_t frames, uint32_t mode) {
+                            uint32_t frames, uint32_t mode, uint32_t rule = 0) {
   ComputeProgram program(device, shaders, "harness/guiding_em.comp");
   HostBuffer out(device, uint64_t(threads) * sizeof(EmResult));
   program.set("results", out.buffer());
   struct {
-    uint32_t threads, frames, mode, pad;
-  } constants{threads, frames, mode, 0};
+    uint32_t threads, frames, mode, rule;
+  } constants{threads, frames, mode, rule};
   program.setConstants(constants);
   dispatchAndWait(device, program, threads);
   return out.read<EmResult>(threads);
@@ -1317,6 +1319,104 @@ TEST_F(GuidedMixture, EmRecoversAKnownGaussian) {
   EXPECT_NEAR(meanY / n, 0.6, 0.01);
   EXPECT_NEAR(varX / n, 0.01, 0.002);
   EXPECT_NEAR(varY / n, 0.004, 0.001);
+}
+
+struct LobeSummary {
+  double meanX = 0, meanY = 0, varX = 0, varY = 0, pi = 0, weight = 0;
+};
+
+LobeSummary summarise(const std::vector<EmResult>& results) {
+  LobeSummary s;
+  for (const EmResult& r : results) {
+    s.meanX += r.moments[0];
+    s.meanY += r.moments[1];
+    s.varX += r.moments[2] - r.moments[0] * r.moments[0];
+    s.varY += r.moments[3] - r.moments[1] * r.moments[1];
+    s.pi += r.extra[1];
+    s.weight += r.extra[3];
+  }
+  double n = double(results.size());
+  s.meanX /= n, s.meanY /= n, s.varX /= n, s.varY /= n, s.pi /= n, s.weight /= n;
+  return s;
+}
+
+// The stepwise rules under the same hostile data: finite, pi in range, k counting on.
+TEST_F(GuidedMixture, StepwiseEmStaysFiniteAndInRangeOver10000Frames) {
+  for (uint32_t rule : {1u, 2u, 3u}) {
+    std::vector<EmResult> results = runEm(device, *shaders, 64, 10000, 0, rule);
+    for (size_t i = 0; i < results.size(); ++i) {
+      EXPECT_EQ(results[i].flags[0], 0.0f)
+          << "rule " << rule << " thread " << i << " saw a non-finite or out-of-range state";
+      EXPECT_GT(results[i].extra[2], 10.0f) << "the stepwise rule does not stop at kMax";
+    }
+  }
+}
+
+TEST_F(GuidedMixture, StepwiseEmRecoversAKnownGaussian) {
+  for (uint32_t rule : {1u, 2u}) {
+    LobeSummary s = summarise(runEm(device, *shaders, 64, 200, 1, rule));
+    EXPECT_NEAR(s.meanX, 0.3, 0.01) << "rule " << rule;
+    EXPECT_NEAR(s.meanY, 0.6, 0.01) << "rule " << rule;
+    // The prior (rule 2: weight 0.1 of variance 0.01) widens the narrow axis a little.
+    EXPECT_NEAR(s.varX, 0.01, 0.002) << "rule " << rule;
+    EXPECT_NEAR(s.varY, rule == 2 ? 0.0045 : 0.004, 0.001) << "rule " << rule;
+    EXPECT_NEAR(s.weight, 1.0, 0.05) << "the mean weight estimates the integral";
+  }
+}
+
+// A compact target the lobe can hold: pi chosen by the second moment goes high; a target as
+// broad as the BRDF: it goes to the floor, where likelihood EM keeps a sizeable share.
+TEST_F(GuidedMixture, SecondMomentWeightFollowsWhatTheLobeCanWin) {
+  LobeSummary compact = summarise(runEm(device, *shaders, 64, 200, 1, 2));
+  EXPECT_GT(compact.pi, 0.6);
+  LobeSummary broad = summarise(runEm(device, *shaders, 64, 200, 5, 2));
+  EXPECT_LT(broad.pi, 0.1);
+}
+
+// One 1e6 sample far from the light every 37th frame: capped at 20 mean weights it cannot
+// throw the lobe (rule 3: stepwise, prior and cap); uncapped, the stepwise rule is thrown
+// further. (The paper's rule ignores it outright: its posterior has no floor, which is also why
+// a lobe that lost its light never comes back, see the degenerate-lobe test.)
+TEST_F(GuidedMixture, SingleHugeSamplesDoNotThrowTheLobe) {
+  LobeSummary robust = summarise(runEm(device, *shaders, 64, 200, 2, 3));
+  EXPECT_NEAR(robust.meanX, 0.3, 0.01);
+  EXPECT_NEAR(robust.meanY, 0.6, 0.01);
+  EXPECT_LT(robust.varX, 0.013);
+  LobeSummary uncapped = summarise(runEm(device, *shaders, 64, 200, 2, 1));
+  double robustError = std::hypot(robust.meanX - 0.3, robust.meanY - 0.6);
+  double uncappedError = std::hypot(uncapped.meanX - 0.3, uncapped.meanY - 0.6);
+  EXPECT_LT(robustError, uncappedError);
+}
+
+// All-zero batches after training: the lobe keeps its shape, the mean weight decays to 0.
+TEST_F(GuidedMixture, StepwiseAllZeroBatchesKeepTheLobe) {
+  for (uint32_t rule : {1u, 2u}) {
+    std::vector<EmResult> results = runEm(device, *shaders, 64, 400, 3, rule);
+    LobeSummary s = summarise(results);
+    EXPECT_NEAR(s.meanX, 0.3, 0.02) << "rule " << rule;
+    EXPECT_NEAR(s.meanY, 0.6, 0.02) << "rule " << rule;
+    EXPECT_LT(s.weight, 0.2) << "rule " << rule;
+    for (const EmResult& r : results) EXPECT_EQ(r.flags[0], 0.0f);
+  }
+}
+
+// Every sample on one point, at a corner, on an edge, then the centre, 100 frames each: the
+// lobe follows (the posterior's floor lets a lobe that lost its light move) and stays finite;
+// with the prior its variance stays well above the regularisation floor. Without the prior a
+// collapsed lobe moves more slowly (the step is 0.025 by then): at least halfway.
+TEST_F(GuidedMixture, StepwiseDegenerateLobesAtCornersAndEdges) {
+  for (uint32_t rule : {1u, 2u, 3u}) {
+    std::vector<EmResult> results = runEm(device, *shaders, 8, 300, 4, rule);
+    double tolerance = rule == 1 ? 0.25 : 0.1;
+    for (const EmResult& r : results) {
+      EXPECT_EQ(r.flags[0], 0.0f) << "rule " << rule;
+      EXPECT_NEAR(r.moments[0], 0.5, tolerance) << "rule " << rule;
+      EXPECT_NEAR(r.moments[1], 0.5, tolerance) << "rule " << rule;
+      double varX = r.moments[2] - r.moments[0] * r.moments[0];
+      EXPECT_GE(varX, -1e-5) << "rule " << rule;
+      if (rule >= 2) EXPECT_GT(varX, 5e-4) << "the prior keeps the lobe from collapsing";
+    }
+  }
 }
 
 }  // namespace

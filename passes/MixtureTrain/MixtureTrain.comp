@@ -35,7 +35,13 @@ layout(push_constant) uniform Constants {
   uint emIterations;   // E and M steps per frame on the batch (1: the paper)
   float glossyRoughness;  // below it the material's BRDF is peaked...
   float glossyMaxWeight;  // ...and pi stays below this
-  uint pad0;
+  uint stepwise;          // 0: the paper's alpha = 0.7^k blend; 1: stepwise EM (guiding.glsl)
+  float stepExponent;     // stepwise: eta_k = (k + 1)^-stepExponent
+  float priorStrength;    // stepwise: MAP prior weight (0: none)
+  float priorVariance;    // stepwise: the prior lobe's variance
+  uint fitVariance;       // stepwise: chi-square M-step
+  uint varianceWeight;    // stepwise: pi by the second moment
+  float outlierClamp;     // stepwise: cap on a training weight, in mean weights (0: off)
 } pc;
 
 // The tile plus apron: hit, pdfs, radiance, flags and the position the VPL was generated at.
@@ -102,11 +108,13 @@ void main() {
   vec2 squarePoints[GUIDING_MAX_SAMPLES];
   float weights[GUIDING_MAX_SAMPLES];
   float brdfPdfs[GUIDING_MAX_SAMPLES];
+  float sourcePdfs[GUIDING_MAX_SAMPLES];  // < 0: not a training sample
   ivec2 local = ivec2(gl_LocalInvocationID.xy) + APRON;
   for (uint j = 0u; j < count; ++j) {
     weights[j] = 0.0;
     squarePoints[j] = vec2(0.5);
     brdfPdfs[j] = 0.0;
+    sourcePdfs[j] = -1.0;
     ivec2 offset = ivec2(0);
     if (j > 0u) {
       uint k = (start + (j - 1u) * stride) % 24u;
@@ -139,8 +147,21 @@ void main() {
     weights[j] = target / pdf;
     squarePoints[j] = hemisphereToSquareEqualArea(wiLocal);
     brdfPdfs[j] = brdfPdf(m, woLocal, wiLocal);
+    sourcePdfs[j] = pdf;
   }
-  state = guidingEmStep(state, squarePoints, weights, brdfPdfs, count, pc.kMax, pc.emIterations);
+  if (pc.stepwise != 0u) {
+    GuidingTraining training;
+    training.kMax = pc.kMax;
+    training.stepExponent = pc.stepExponent;
+    training.priorStrength = pc.priorStrength;
+    training.priorVariance = pc.priorVariance;
+    training.fitVariance = pc.fitVariance != 0u;
+    training.varianceWeight = pc.varianceWeight != 0u;
+    training.outlierClamp = pc.outlierClamp;
+    state = guidingStepwiseStep(state, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);
+  } else {
+    state = guidingEmStep(state, squarePoints, weights, brdfPdfs, count, pc.kMax, pc.emIterations);
+  }
   // Robustness where the BRDF is peaked: one Gaussian cannot hold both a glossy reflection
   // and the light around it, and the BRDF share is what covers whatever the lobe misses.
   if (m.roughness < pc.glossyRoughness) state.extra.y = min(state.extra.y, pc.glossyMaxWeight);

@@ -187,6 +187,172 @@ GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
   return guidingStateFinite(blended) ? blended : state;
 }
 
+// ---- Stepwise online EM with variance-aware choices (beyond the paper) ----------------------
+// The paper blends normalised batch moments by 0.7^k with k capped: every batch moves the lobe
+// alike, however little light it found, and after kMax frames the step stays at 0.028. Here
+// Γ is read as averaged sufficient statistics (Cappé & Moulines 2009; Vorba et al. 2014):
+//   s_W = extra.w (the mean training weight, an estimate of the pixel's integral),
+//   s_G = pi s_W (the Gaussian's share), s_M = moments s_G (its moments),
+// and each frame's batch b moves them by a step eta_k = (k + 1)^-exponent (mini-batch
+// stepwise EM: 1 for a new history, never frozen, sum diverging). A dark batch moves the
+// moments little because its b_G is small. Options, each a switch for the ablations:
+// - a MAP prior (Vorba 2014): each batch's covariance gets `priorStrength` pseudo-weight of an
+//   isotropic lobe of variance `priorVariance`, pi is pulled toward the paper's 0.05 by the
+//   same strength, so a few samples on a line cannot collapse the lobe;
+// - fitVariance: the M-step weighs each sample by its estimator value f / p under the
+//   current mixture as well (the chi-square EM step: minimising E[f^2 / p^2] instead of
+//   maximising likelihood), so the lobe spreads over what it undersamples;
+// - varianceWeight: pi from a damped Newton step on the batch's estimate of the second moment
+//   E[f^2 / p^2] (convex in pi), instead of the EM share;
+// - outlierClamp: a trained pixel's training weights are capped at this many times its mean
+//   (capped) weight, so one huge sample cannot throw the lobe, while weights that keep coming
+//   raise the mean and so the cap within a few frames (training only: the estimate is
+//   unbiased whatever the density).
+struct GuidingTraining {
+  float kMax;           // epochs after which N stops changing
+  float stepExponent;   // eta_k = (k + 1)^-stepExponent
+  float priorStrength;  // 0: no prior
+  float priorVariance;  // the prior lobe's variance per axis (square units)
+  bool fitVariance;
+  bool varianceWeight;
+  float outlierClamp;  // 0: off
+};
+
+const float GUIDING_MAX_EPOCHS = 65536.0;  // k saturates here (eta is then ~4e-4)
+const float GUIDING_MIN_POSTERIOR = 0.02;
+
+// Second-moment derivatives of a one-sample mixture pi g + (1 - pi) b, for the samples of a
+// batch with estimator values f_i / q_i = w_i (scaled by `scale`) and source density q_i:
+// M(pi) = sum w_i^2 q_i / p_i. Returns (M', M'') at pi.
+vec2 guidingSecondMomentSlope(float pi, float g[GUIDING_MAX_SAMPLES],
+                              float b[GUIDING_MAX_SAMPLES], float w[GUIDING_MAX_SAMPLES],
+                              float q[GUIDING_MAX_SAMPLES], uint count) {
+  vec2 slope = vec2(0.0);
+  for (uint i = 0u; i < count; ++i) {
+    if (w[i] == 0.0) continue;
+    float p = pi * g[i] + (1.0 - pi) * b[i];
+    if (!(p > 0.0)) continue;
+    float d = g[i] - b[i];
+    float c = w[i] * w[i] * q[i] / (p * p);
+    slope += vec2(-c * d, 2.0 * c * d * d / p);
+  }
+  return slope;
+}
+
+GuidingState guidingStepwiseStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
+                                 float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
+                                 float sourcePdfs[GUIDING_MAX_SAMPLES], uint count,
+                                 GuidingTraining t) {
+  count = min(count, GUIDING_MAX_SAMPLES);
+  bool untrained = state.extra.z < 0.5;
+  float historyWeight = untrained ? 0.0 : max(state.extra.w, 0.0);
+  float cap = (t.outlierClamp > 0.0 && historyWeight > 0.0) ? t.outlierClamp * historyWeight
+                                                              : uintBitsToFloat(0x7f7fffffu);
+  // Weights are scaled by their largest so sums of squares stay finite for any radiance; the
+  // scale is undone where statistics are stored.
+  // A sample with sourcePdfs < 0 is not in the training set (a guided sample, a failed one);
+  // every other one counts toward the mean weight s_W, a black one as a measured zero.
+  float scale = 0.0, measured = 0.0;
+  for (uint i = 0u; i < count; ++i) {
+    measured += sourcePdfs[i] >= 0.0 ? 1.0 : 0.0;
+    bool usable = isFiniteFloat(w[i]) && w[i] > 0.0 && all(greaterThanEqual(x[i], vec2(0.0))) &&
+                  all(lessThanEqual(x[i], vec2(1.0))) && isFiniteFloat(brdfPdfs[i]) &&
+                  brdfPdfs[i] >= 0.0 && isFiniteFloat(sourcePdfs[i]) && sourcePdfs[i] > 0.0;
+    w[i] = usable ? w[i] : 0.0;
+    scale = max(scale, w[i]);
+  }
+  if (!(measured > 0.0)) return state;
+  float eta = untrained ? 1.0 : pow(state.extra.z + 1.0, -t.stepExponent);
+  if (!(scale > 0.0)) {
+    // Nothing but darkness: the mean weight decays; the lobe keeps its shape.
+    GuidingState next = state;
+    next.extra.w = (1.0 - eta) * historyWeight;
+    next.extra.z = untrained ? 0.0 : min(state.extra.z + 1.0, GUIDING_MAX_EPOCHS);
+    return next;
+  }
+  GuidingLobe lobe = lobeOf(state);
+  float pi = clamp(state.extra.y, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
+  float g[GUIDING_MAX_SAMPLES], b[GUIDING_MAX_SAMPLES], ws[GUIDING_MAX_SAMPLES];
+  float historyMean = historyWeight / scale;  // the pixel's integral in batch units
+  float total = 0.0, gaussian = 0.0, fitTotal = 0.0;
+  vec4 moments = vec4(0.0);
+  float momentXY = 0.0;
+  for (uint i = 0u; i < GUIDING_MAX_SAMPLES; ++i) {
+    g[i] = 0.0;
+    b[i] = 0.0;
+    ws[i] = 0.0;
+    if (i >= count || w[i] == 0.0) continue;
+    ws[i] = min(w[i], cap) / scale;
+    total += ws[i];
+    g[i] = gaussianSquarePdf(lobe, x[i]) * INV_TWO_PI;
+    b[i] = brdfPdfs[i];
+    float mixture = pi * g[i] + (1.0 - pi) * b[i];
+    // The posterior has a floor, so a lobe stuck where no light arrives any more (it moved, a
+    // reprojection was wrong) still feels the new samples and moves to them.
+    float posterior = untrained ? 1.0 : (mixture > 0.0 ? pi * g[i] / mixture : 0.5);
+    posterior = max(posterior, GUIDING_MIN_POSTERIOR);
+    gaussian += ws[i] * posterior;
+    float fitWeight = ws[i] * posterior;
+    if (t.fitVariance && !untrained && historyMean > 0.0 && mixture > 0.0) {
+      // f / p relative to the integral: 1 everywhere for a zero-variance density. Bounded so
+      // a sample the mixture can hardly produce weighs at most 100x.
+      fitWeight *= clamp(ws[i] * sourcePdfs[i] / (mixture * historyMean), 0.01, 100.0);
+    }
+    fitTotal += fitWeight;
+    moments += fitWeight * vec4(x[i], x[i] * x[i]);
+    momentXY += fitWeight * x[i].x * x[i].y;
+  }
+  // The batch's averaged statistics (in batch units): b_W, b_G and the Gaussian's moments.
+  float batchW = total / measured, batchG = gaussian / measured;
+  // The prior on pi acts on each batch's share, so it weighs the same whatever eta is.
+  float priorShare = GUIDING_INITIAL_WEIGHT * batchW;
+  float batchGPrior = (batchG + t.priorStrength * priorShare) / (1.0 + t.priorStrength);
+  GuidingState next = state;
+  if (fitTotal > 0.0 && batchG > 0.0) {
+    vec4 batchMoments = moments / fitTotal;
+    float batchXY = momentXY / fitTotal;
+    if (t.priorStrength > 0.0) {
+      // Conjugate prior on the covariance: pseudo-weight `priorStrength` of a lobe with the
+      // batch's own mean and variance priorVariance, so the mean is unbiased by the prior.
+      vec2 mean = batchMoments.xy;
+      vec4 prior = vec4(mean, mean * mean + t.priorVariance);
+      batchMoments = (batchMoments + t.priorStrength * prior) / (1.0 + t.priorStrength);
+      batchXY = (batchXY + t.priorStrength * mean.x * mean.y) / (1.0 + t.priorStrength);
+    }
+    float oldG = untrained ? 0.0 : (1.0 - eta) * pi * historyMean;
+    float newG = oldG + eta * batchG;
+    float share = newG > 0.0 ? eta * batchG / newG : 1.0;
+    next.moments = mix(state.moments, batchMoments, share);
+    next.extra.x = mix(state.extra.x, batchXY, share);
+  }
+  float newW = (1.0 - eta) * (untrained ? 0.0 : historyMean) + eta * batchW;
+  float newPi;
+  if (untrained) {
+    newPi = state.extra.y;  // the first batch fits the lobe; pi stays at its initial value
+  } else if (t.varianceWeight) {
+    // One Newton step on the batch's second moment, with the new lobe, bounded and blended
+    // by eta like every other statistic: a stochastic approximation of the minimiser. (Solving
+    // each small batch to its own minimum instead is biased: the clamped minima of noisy
+    // batches skew toward the bounds.) M'' >= 0 (convex), so a flat batch leaves pi alone.
+    GuidingLobe fitted = lobeOf(next);
+    for (uint i = 0u; i < count; ++i)
+      g[i] = ws[i] > 0.0 ? gaussianSquarePdf(fitted, x[i]) * INV_TWO_PI : 0.0;
+    float target = pi;
+    vec2 slope = guidingSecondMomentSlope(pi, g, b, ws, sourcePdfs, count);
+    if (slope.y > 0.0) target = pi - clamp(slope.x / slope.y, -0.25, 0.25);
+    target = clamp(target, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
+    target = (target + t.priorStrength * GUIDING_INITIAL_WEIGHT) / (1.0 + t.priorStrength);
+    newPi = mix(pi, target, eta);
+  } else {
+    newPi = newW > 0.0 ? ((1.0 - eta) * pi * historyMean + eta * batchGPrior) / newW : pi;
+  }
+  next.extra.y = clamp(newPi, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
+  next.extra.z = min(state.extra.z + 1.0, GUIDING_MAX_EPOCHS);
+  next.extra.w = newW * scale;
+  if (!guidingStateFinite(next) || !(next.extra.w >= 0.0)) return state;
+  return next;
+}
+
 // ---- Moving Γ between hemisphere frames (Reproject) -----------------------------------------
 // The frame of a normal is deterministic (orthonormalBasis), so a state is tied to the normal
 // it was learned under. Under another normal the same world directions land elsewhere in the

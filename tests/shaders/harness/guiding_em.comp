@@ -1,14 +1,32 @@
 #version 460
-// Runs guidingEmStep for many frames per thread. Mode 0: hostile inputs (NaN, Inf, huge and
+// Runs a training rule for many frames per thread. Mode 0: hostile inputs (NaN, Inf, huge and
 // tiny weights, points outside and on the square's edges); mode 1: samples of a known
-// Gaussian with a uniform BRDF, to check EM finds it.
+// Gaussian with a uniform BRDF, to check EM finds it; mode 2: mode 1 with one huge sample far
+// from the Gaussian every 37th batch; mode 3: mode 1 for half the frames, then all-zero batches;
+// mode 4: every sample on one point (a corner, an edge, then the centre); mode 5: a target
+// that is as broad as the uniform BRDF.
+// Rule (pc.rule): 0 the paper's guidingEmStep; 1 stepwise EM; 2 stepwise with the MAP prior,
+// the chi-square fit, pi by the second moment and the outlier clamp; 3 stepwise with the prior
+// and the outlier clamp only.
 #include "common/guiding.glsl"
 #include "common/random.glsl"
 
 layout(local_size_x = 64) in;
 struct Result { vec4 moments; vec4 extra; vec4 flags; };  // flags: x = 1 if ever non-finite or out of range
 layout(std430, binding = 0) writeonly buffer Results { Result r[]; } results;
-layout(push_constant) uniform Constants { uint threads; uint frames; uint mode; uint pad; } pc;
+layout(push_constant) uniform Constants { uint threads; uint frames; uint mode; uint rule; } pc;
+
+GuidingTraining trainingOf(uint rule) {
+  GuidingTraining t;
+  t.kMax = 10.0;
+  t.stepExponent = 0.7;
+  t.priorStrength = rule >= 2u ? 0.1 : 0.0;
+  t.priorVariance = 0.01;
+  t.fitVariance = rule == 2u;
+  t.varianceWeight = rule == 2u;
+  t.outlierClamp = rule >= 2u ? 20.0 : 0.0;
+  return t;
+}
 
 void main() {
   uint id = gl_GlobalInvocationID.x;
@@ -21,12 +39,36 @@ void main() {
     vec2 x[GUIDING_MAX_SAMPLES];
     float w[GUIDING_MAX_SAMPLES];
     float p[GUIDING_MAX_SAMPLES];
-    uint n = guidingSampleCount(state.extra.z, 10.0);
+    float q[GUIDING_MAX_SAMPLES];  // the density each sample was drawn with
+    uint n = guidingSampleCount(min(state.extra.z, 10.0), 10.0);
     for (uint i = 0u; i < GUIDING_MAX_SAMPLES; ++i) {
-      if (pc.mode == 1u) {
-        // N((0.3, 0.6), diag(0.01, 0.004)) by Box-Muller, clamped into the square.
+      q[i] = INV_TWO_PI;
+      if (pc.mode == 1u || pc.mode == 2u || pc.mode == 3u) {
+        // N((0.3, 0.6), diag(0.01, 0.004)) by Box-Muller, clamped into the square: a target
+        // f = q, so every weight f / q is 1.
         float r = sqrt(-2.0 * log(max(1.0 - rngNext(rng), 1e-30))), a = TWO_PI * rngNext(rng);
         x[i] = clamp(vec2(0.3, 0.6) + vec2(0.1, 0.063) * r * vec2(cos(a), sin(a)), 0.0, 1.0);
+        w[i] = 1.0;
+        p[i] = INV_TWO_PI;
+        vec2 d = (x[i] - vec2(0.3, 0.6)) / vec2(0.1, 0.063);
+        q[i] = max(exp(-0.5 * dot(d, d)) / (TWO_PI * 0.1 * 0.063), 1e-6) * INV_TWO_PI;
+        if (pc.mode == 2u && i == 0u && f % 37u == 36u) {
+          x[i] = vec2(0.9, 0.1);
+          w[i] = 1e6;
+          q[i] = INV_TWO_PI;
+        }
+        if (pc.mode == 3u && f >= pc.frames / 2u) w[i] = 0.0;
+        continue;
+      }
+      if (pc.mode == 4u) {
+        uint phase = (3u * f) / max(pc.frames, 1u);
+        x[i] = phase == 0u ? vec2(1.0, 1.0) : (phase == 1u ? vec2(0.0, 0.5) : vec2(0.5));
+        w[i] = 1.0;
+        p[i] = INV_TWO_PI;
+        continue;
+      }
+      if (pc.mode == 5u) {
+        x[i] = vec2(rngNext(rng), rngNext(rng));
         w[i] = 1.0;
         p[i] = INV_TWO_PI;
         continue;
@@ -45,17 +87,24 @@ void main() {
       else if (c < 0.40) x[i] = vec2(0.7, 0.7);  // all in one direction for a while
       else if (c < 0.45) p[i] = nan;
       else if (c < 0.50) p[i] = 0.0;
+      else if (c < 0.55) q[i] = nan;
+      else if (c < 0.60) q[i] = 0.0;
+      else if (c < 0.65) q[i] = -1.0;  // not a training sample
+      else if (c < 0.70) q[i] = 1e30;
     }
     // Whole frames with nothing usable, and whole frames in one direction.
     if (pc.mode == 0u && f % 97u == 0u) n = 0u;
     if (pc.mode == 0u && f % 89u == 0u) {
       for (uint i = 0u; i < n; ++i) x[i] = vec2(0.25, 0.75);
     }
-    state = guidingEmStep(state, x, w, p, n, 10.0, 1u);
+    if (pc.rule == 0u) state = guidingEmStep(state, x, w, p, n, 10.0, 1u);
+    else state = guidingStepwiseStep(state, x, w, p, q, n, trainingOf(pc.rule));
     GuidingLobe lobe = lobeOf(state);
+    float kLimit = pc.rule == 0u ? 10.0 : GUIDING_MAX_EPOCHS;
     bool ok = guidingStateFinite(state) && state.extra.y >= GUIDING_MIN_WEIGHT * 0.999 &&
               state.extra.y <= GUIDING_MAX_WEIGHT * 1.001 && state.extra.z >= 0.0 &&
-              state.extra.z <= 10.0 && isFiniteFloat(gaussianSquarePdf(lobe, lobe.mean));
+              state.extra.z <= kLimit && state.extra.w >= 0.0 &&
+              isFiniteFloat(gaussianSquarePdf(lobe, lobe.mean));
     if (!ok) bad = 1.0;
   }
   results.r[id].moments = state.moments;
