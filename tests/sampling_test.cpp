@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <map>
 #include <memory>
 #include <numbers>
 #include <random>
@@ -223,10 +224,10 @@ constexpr uint32_t kCosThetaBins = 10, kPhiBins = 20, kSubdivision = 48;
 
 class DirectionHarness {
  public:
-  DirectionHarness(Device& device, ShaderLibrary& shaders)
+  DirectionHarness(Device& device, ShaderLibrary& shaders, const ShaderDefines& defines = {})
       : device_(device),
-        sampler_(device, shaders, "harness/sample_directions.comp"),
-        density_(device, shaders, "harness/pdf_directions.comp") {}
+        sampler_(device, shaders, "harness/sample_directions.comp", defines),
+        density_(device, shaders, "harness/pdf_directions.comp", defines) {}
 
   std::vector<SampleRecord> sample(DirectionConstants c, uint32_t count) {
     HostBuffer out(device_, uint64_t(count) * sizeof(SampleRecord));
@@ -313,14 +314,26 @@ class HarnessTest : public GraphTest {
     return out.read<Out>(input.size());
   }
 
-  void expectChiSquarePasses(const DirectionConstants& c, const std::string& what) {
-    ChiSquare result = directions().chiSquare(c);
+  // The direction harnesses compiled for K guiding lobes (common/guiding.glsl).
+  DirectionHarness& directionsWithLobes(uint32_t lobes) {
+    auto& h = lobeHarnesses_[lobes];
+    if (!h) {
+      h = std::make_unique<DirectionHarness>(
+          device, *shaders, ShaderDefines{{"GUIDING_LOBES", std::to_string(lobes)}});
+    }
+    return *h;
+  }
+
+  void expectChiSquarePasses(const DirectionConstants& c, const std::string& what,
+                             uint32_t lobes = 1) {
+    ChiSquare result = (lobes == 1 ? directions() : directionsWithLobes(lobes)).chiSquare(c);
     std::printf("  %s: %s\n", what.c_str(), describe(result).c_str());
     EXPECT_GT(result.pValue, kSignificance) << what << ": " << describe(result);
   }
 
  private:
   std::unique_ptr<DirectionHarness> directions_;
+  std::map<uint32_t, std::unique_ptr<DirectionHarness>> lobeHarnesses_;
 };
 
 // ---- Statistics themselves ----------------------------------------------------------------
@@ -1205,6 +1218,33 @@ TEST_F(GuidedMixture, SamplingMatchesTheMixturePdf) {
     c.lobeCovariance[1] = l.xy;
     c.lobeCovariance[2] = l.yy;
     expectChiSquarePasses(c, std::string("guided mixture, ") + l.name);
+  }
+}
+
+// K = 2 and 4 lobes (harness/directions.glsl spreads them over the square, some at its edges
+// and corners) mixed with the BRDF: the sampler against the K-lobe pdf.
+TEST_F(GuidedMixture, KLobeSamplingMatchesTheMixturePdf) {
+  Material diffuse;
+  diffuse.roughness = 0.6f;
+  Material glossy;
+  glossy.roughness = 0.15f;
+  for (uint32_t lobes : {2u, 4u}) {
+    for (const LobeCase& l : {LobeCase{"spread", 0.3f, 0.6f, 0.7f, 0.01f, 0.004f, 0.008f},
+                              LobeCase{"one at an edge", 1.0f, 0.4f, 0.9f, 0.01f, 0.0f, 0.01f}}) {
+      for (const Material& m : {diffuse, glossy}) {
+        DirectionConstants c = directionConstants(kGuided, m, 35.0);
+        c.lobeMeanWeight[0] = l.meanX;
+        c.lobeMeanWeight[1] = l.meanY;
+        c.lobeMeanWeight[2] = l.pi;
+        c.lobeCovariance[0] = l.xx;
+        c.lobeCovariance[1] = l.xy;
+        c.lobeCovariance[2] = l.yy;
+        expectChiSquarePasses(c,
+                              std::to_string(lobes) + " lobes, " + l.name +
+                                  (m.roughness < 0.5f ? ", glossy" : ", diffuse"),
+                              lobes);
+      }
+    }
   }
 }
 

@@ -25,8 +25,14 @@ layout(binding = 10, rgba16f) uniform writeonly image2D specularAlbedoOut;
 layout(binding = 11, std430) writeonly buffer Vpls { Vpl v[]; } vpls;
 #ifdef GUIDED_FIRST_BOUNCE
 // Γ, reprojected into this frame (nearest texel: the pixel's own).
-layout(binding = 12, rgba32f) uniform readonly image2D mixtureMoments;
-layout(binding = 13, rgba32f) uniform readonly image2D mixtureState;
+layout(binding = 12, rgba32f) uniform readonly GUIDING_IMAGE mixtureMoments;
+layout(binding = 13, rgba32f) uniform readonly GUIDING_IMAGE mixtureState;
+#endif
+#ifdef UNIFORM_FIRST_BOUNCE
+// The bench-ceiling's probe, per pixel: the first bounce's point (u, v) in the equal-area
+// square of the shading frame, f = luminance(Li brdf cos) per unit solid angle (Li with its MIS
+// weight; -1: background) and the BRDF's solid-angle pdf there.
+layout(binding = 14, std430) writeonly buffer Probes { vec4 p[]; } probes;
 #endif
 
 layout(push_constant) uniform Constants {
@@ -34,6 +40,7 @@ layout(push_constant) uniform Constants {
   uint rouletteDepth;   // bounces before Russian roulette may end a path
   float clampRadiance;  // 0: off
   float guidingMinRoughness;  // below it the first bounce samples the BRDF only
+  uint vplMisWeighted;  // 1: the VPL's Li counts emission found by the first bounce MIS-weighted
 } pc;
 
 BrdfParams brdfOf(vec3 baseColor, float metallic, float specular, float roughness) {
@@ -51,24 +58,37 @@ vec3 offsetOrigin(vec3 p, vec3 ng, vec3 dir) {
   return p + ng * (dot(ng, dir) > 0.0 ? 1.0 : -1.0) * kRayEpsilon * scale;
 }
 
-// The density with which a direction is sampled at a surface: the guided mixture's where a
-// lobe is in use (weight > 0), else the BRDF's.
-float scatterPdf(GuidingLobe lobe, BrdfParams m, vec3 woLocal, vec3 wiLocal) {
-  return lobe.weight > 0.0 ? guidedMixturePdf(lobe, m, woLocal, wiLocal)
-                           : brdfPdf(m, woLocal, wiLocal);
+// How a surface samples its scattering direction: the BRDF (every bounce but perhaps the
+// first), the learned mixture, or uniformly (the bench-ceiling's probe).
+const uint STRATEGY_BRDF = 0u;
+const uint STRATEGY_GUIDED = 1u;
+const uint STRATEGY_UNIFORM = 2u;
+struct Strategy {
+  uint kind;
+  GuidingLobe lobes[GUIDING_LOBES];  // STRATEGY_GUIDED only
+};
+
+Strategy brdfStrategy() {
+  Strategy s;
+  s.kind = STRATEGY_BRDF;
+  for (int j = 0; j < GUIDING_LOBES; ++j) {
+    s.lobes[j].mean = vec2(0.5);
+    s.lobes[j].covariance = vec3(1.0, 0.0, 1.0);
+    s.lobes[j].weight = 0.0;
+  }
+  return s;
 }
 
-GuidingLobe noLobe() {
-  GuidingLobe lobe;
-  lobe.mean = vec2(0.5);
-  lobe.covariance = vec3(1.0, 0.0, 1.0);
-  lobe.weight = 0.0;
-  return lobe;
+// The density with which the strategy samples a direction (what MIS weighs against).
+float scatterPdf(Strategy st, BrdfParams m, vec3 woLocal, vec3 wiLocal) {
+  if (st.kind == STRATEGY_UNIFORM) return wiLocal.z > 0.0 ? INV_TWO_PI : 0.0;
+  if (st.kind == STRATEGY_GUIDED) return guidedMixturePdf(st.lobes, m, woLocal, wiLocal);
+  return brdfPdf(m, woLocal, wiLocal);
 }
 
 // Direct light at a surface by one light sample, MIS-weighted against the scattering strategy.
 // Returns f cos Le / pdf (times the MIS weight); diffuse and specular parts separately.
-void directLight(Surface s, BrdfParams m, GuidingLobe lobe, vec3 woLocal, vec3 t, vec3 b,
+void directLight(Surface s, BrdfParams m, Strategy strategy, vec3 woLocal, vec3 t, vec3 b,
                  inout Rng rng, out vec3 diffuse, out vec3 specular) {
   diffuse = vec3(0.0);
   specular = vec3(0.0);
@@ -83,7 +103,7 @@ void directLight(Surface s, BrdfParams m, GuidingLobe lobe, vec3 woLocal, vec3 t
   vec3 origin = offsetOrigin(s.position, s.geometricNormal, ls.direction);
   float tMax = ls.distance == kInfinity ? kInfinity : ls.distance * (1.0 - 1e-3);
   if (occluded(origin, ls.direction, tMax)) return;
-  float weight = ls.delta ? 1.0 : powerHeuristic(ls.pdf, scatterPdf(lobe, m, woLocal, wiLocal));
+  float weight = ls.delta ? 1.0 : powerHeuristic(ls.pdf, scatterPdf(strategy, m, woLocal, wiLocal));
   vec3 scale = ls.radiance * (weight / ls.pdf);
   diffuse = fd * scale;
   specular = fs * scale;
@@ -120,6 +140,9 @@ void main() {
     imageStore(diffuseAlbedoOut, pixel, vec4(1.0));
     imageStore(specularAlbedoOut, pixel, vec4(0.0));
     vpls.v[pixelIndex] = vpl;
+#ifdef UNIFORM_FIRST_BOUNCE
+    probes.p[pixelIndex] = vec4(0.0, 0.0, -1.0, 0.0);
+#endif
     return;
   }
 
@@ -149,18 +172,29 @@ void main() {
 
   // The first bounce's strategy: the learned mixture once this pixel's state has trained an
   // epoch and the material is rough enough for a square Gaussian to describe, else the BRDF.
-  GuidingLobe lobe = noLobe();
+  Strategy strategy = brdfStrategy();
 #ifdef GUIDED_FIRST_BOUNCE
-  GuidingState state = GuidingState(imageLoad(mixtureMoments, pixel), imageLoad(mixtureState, pixel));
-  if (guidingStateFinite(state) && state.extra.z >= 1.0 && m.roughness >= pc.guidingMinRoughness) {
-    lobe = lobeOf(state);
+  if (m.roughness >= pc.guidingMinRoughness) {
+    bool usable = true;
+    float total = 0.0;
+    for (int j = 0; j < GUIDING_LOBES; ++j) {
+      GuidingState state = GuidingState(imageLoad(mixtureMoments, GUIDING_TEXEL(pixel, j)),
+                                        imageLoad(mixtureState, GUIDING_TEXEL(pixel, j)));
+      usable = usable && guidingStateFinite(state) && state.extra.z >= 1.0;
+      strategy.lobes[j] = lobeOf(state);
+      total += strategy.lobes[j].weight;
+    }
+    if (usable && total > 0.0 && total <= 1.0) strategy.kind = STRATEGY_GUIDED;
+    else strategy = brdfStrategy();
   }
 #endif
-
+#ifdef UNIFORM_FIRST_BOUNCE
+  strategy.kind = STRATEGY_UNIFORM;
+#endif
   // Next-event estimation at the first hit.
   {
     vec3 d, sp;
-    directLight(s, m, lobe, woLocal, t, b, rng, d, sp);
+    directLight(s, m, strategy, woLocal, t, b, rng, d, sp);
     diffuseLight += clampContribution(d);
     specularLight += clampContribution(sp);
   }
@@ -170,14 +204,22 @@ void main() {
   float pdf;
   bool brdfSampled = true;
   bool sampled;
-  if (lobe.weight > 0.0) {
+#ifdef UNIFORM_FIRST_BOUNCE
+  // Uniform over the equal-area square (the bench-ceiling's probe): density 1 / (2 pi).
+  brdfSampled = false;
+  wiLocal = squareToHemisphereEqualArea(u3.xy);
+  pdf = INV_TWO_PI;
+  sampled = wiLocal.z > 0.0;
+#else
+  if (strategy.kind == STRATEGY_GUIDED) {
     bool guided;
-    sampled = sampleGuidedMixture(lobe, m, woLocal, u3, wiLocal, pdf, guided);
+    sampled = sampleGuidedMixture(strategy.lobes, m, woLocal, u3, wiLocal, pdf, guided);
     brdfSampled = !guided;
   } else {
     vec3 weight;
     sampled = brdfSample(m, woLocal, u3, wiLocal, pdf, weight);
   }
+#endif
   vec3 firstDiffuseWeight = vec3(0.0), firstSpecularWeight = vec3(0.0);
   if (sampled && pdf > 0.0) {
     vec3 fd, fs;
@@ -197,7 +239,7 @@ void main() {
   float previousPdf = pdf;
   vec3 origin = offsetOrigin(s.position, s.geometricNormal, direction);
   if (alive) {
-    vpl.positionPdf.w = lobe.weight > 0.0 ? brdfPdf(m, woLocal, wiLocal) : pdf;
+    vpl.positionPdf.w = strategy.kind != STRATEGY_BRDF ? brdfPdf(m, woLocal, wiLocal) : pdf;
     vpl.normalPdf.w = pdf;
     uint flags = VPL_VALID | (brdfSampled ? VPL_BRDF_SAMPLED : 0u);
     for (uint bounce = 0u; bounce < pc.maxBounces; ++bounce) {
@@ -229,7 +271,9 @@ void main() {
         }
       }
       vec3 toPixel = clampContribution(beta * arriving * misWeight);
-      li += bounce == 0u ? arriving : toPixel;
+      // Unweighted, the VPL holds all that arrives; MIS-weighted, only what this strategy
+      // contributes to the pixel (emission NEE at x also finds weighs less).
+      li += bounce == 0u && pc.vplMisWeighted == 0u ? arriving : toPixel;
       diffuseLight += clampContribution(firstDiffuseWeight * toPixel);
       specularLight += clampContribution(firstSpecularWeight * toPixel);
       if (!hitSomething || bounce + 1u >= pc.maxBounces) break;
@@ -240,7 +284,7 @@ void main() {
       vec3 hwo = normalize(vec3(toLocal(-direction, ht, hb, hs.shadingNormal).xy,
                                 max(dot(-direction, hs.shadingNormal), 1e-4)));
       vec3 d, sp;
-      directLight(hs, hm, noLobe(), hwo, ht, hb, rng, d, sp);
+      directLight(hs, hm, brdfStrategy(), hwo, ht, hb, rng, d, sp);
       vec3 direct = clampContribution(beta * (d + sp));
       li += direct;
       diffuseLight += clampContribution(firstDiffuseWeight * direct);
@@ -265,6 +309,15 @@ void main() {
     }
     vpl.radianceFlags = vec4(isFiniteVec(li) ? li : vec3(0.0), uintBitsToFloat(flags));
   }
+#ifdef UNIFORM_FIRST_BOUNCE
+  {
+    // A direction below the surface is a sample whose value is 0.
+    vec3 liProbe = alive && isFiniteVec(li) ? li : vec3(0.0);
+    float f = max(luminance(liProbe * brdfEvalCos(m, woLocal, wiLocal)), 0.0);
+    probes.p[pixelIndex] =
+        vec4(hemisphereToSquareEqualArea(wiLocal), f, brdfPdf(m, woLocal, wiLocal));
+  }
+#endif
 
   vec3 diffuseIllumination = diffuseLight / diffuseAlbedo;
   vec3 specularIllumination = specularLight / specularAlbedo;

@@ -3,6 +3,7 @@
 // that MixtureTrain learns from.
 #include <memory>
 
+#include "common/guiding_lobes.h"
 #include "guidegraph/error.h"
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
@@ -12,6 +13,8 @@ namespace {
 
 // Bytes of one VPL (common/vpl.glsl: three vec4).
 constexpr uint64_t kVplBytes = 48;
+// Bytes of one probe sample (firstBounce "uniform"): u, v, f, the BRDF's pdf.
+constexpr uint64_t kProbeBytes = 16;
 
 class GuidedPathTrace : public RenderPass {
  public:
@@ -25,6 +28,14 @@ class GuidedPathTrace : public RenderPass {
                "clamp each contribution's largest channel (0: off; biased)");
     s.addFloat("guidingMinRoughness", 0.05, 0.0, 1.0,
                "materials smoother than this sample the BRDF only at the first bounce");
+    addGuidingLobesParam(s);
+    s.addBool("vplMisWeighted", false,
+              "the VPL's radiance counts emission hit by the first bounce with its MIS weight "
+              "(what this strategy adds to the pixel), not whole");
+    s.addChoice("firstBounce", "mixture", {"mixture", "uniform"},
+                "mixture: the BRDF, or the learned mixture when guiding; uniform: uniform over "
+                "the hemisphere (the bench-ceiling's probe; not with guiding)")
+        .recompiles = true;
     return s;
   }
 
@@ -45,21 +56,36 @@ class GuidedPathTrace : public RenderPass {
         .format(Format::RGBA16F);
     r.addOutputBuffer("vpl", "per pixel: first bounce's next hit, its radiance, strategy and pdf")
         .bytesPerPixel(kVplBytes);
+    // Only the uniform probe writes it (guidegraph bench-ceiling).
+    if (params().getString("firstBounce") == "uniform") {
+      r.addOutputBuffer("probe",
+                        "per pixel: the first bounce's square point (u, v), luminance of Li f cos "
+                        "(-1: background) and the BRDF's solid-angle pdf")
+          .bytesPerPixel(kProbeBytes);
+    }
     // Read only when guiding: unguided, the mixture passes feeding them are culled.
     bool guiding = params().getBool("guiding");
+    uint32_t lobes = guidingLobes(params());
     r.addInput("mixtureMoments", "reprojected guiding moments E[X], E[Y], E[X^2], E[Y^2]")
         .format(Format::RGBA32F)
+        .layers(lobes)
         .ignored(!guiding);
-    r.addInput("mixtureState", "reprojected guiding E[XY], pi, k")
+    r.addInput("mixtureState", "reprojected guiding E[XY], pi, k, mean weight")
         .format(Format::RGBA32F)
+        .layers(lobes)
         .ignored(!guiding);
   }
 
   void compile(CompileContext& ctx) override {
     if (!ctx.scene) throw Error("GuidedPathTrace needs a scene (render with --scene)");
     ShaderDefines defines = ctx.defines;
+    defineGuidingLobes(defines, params());
+    bool uniform = params().getString("firstBounce") == "uniform";
+    if (uniform && params().getBool("guiding"))
+      throw Error("GuidedPathTrace: firstBounce \"uniform\" cannot be combined with guiding");
     if (params().getBool("guiding"))
       defines.insert_or_assign("GUIDED_FIRST_BOUNCE", std::string("1"));
+    if (uniform) defines.insert_or_assign("UNIFORM_FIRST_BOUNCE", std::string("1"));
     program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
                                                 "GuidedPathTrace/GuidedPathTrace.comp", defines);
   }
@@ -69,8 +95,10 @@ class GuidedPathTrace : public RenderPass {
       uint32_t maxBounces, rouletteDepth;
       float clampRadiance;
       float guidingMinRoughness;
+      uint32_t vplMisWeighted;
     } constants{uint32_t(params().getInt("maxBounces")), uint32_t(params().getInt("rouletteDepth")),
-                params().getFloat("clamp"), params().getFloat("guidingMinRoughness")};
+                params().getFloat("clamp"), params().getFloat("guidingMinRoughness"),
+                params().getBool("vplMisWeighted") ? 1u : 0u};
     program_->setConstants(constants);
     ctx.scene->bind(*program_);
     program_->set("frameData", *ctx.frameData);
@@ -86,6 +114,7 @@ class GuidedPathTrace : public RenderPass {
     program_->set("diffuseAlbedoOut", ctx.texture("diffuseAlbedo"));
     program_->set("specularAlbedoOut", ctx.texture("specularAlbedo"));
     program_->set("vpls", ctx.buffer("vpl"));
+    if (ctx.has("probe")) program_->set("probes", ctx.buffer("probe"));
     if (params().getBool("guiding")) {
       program_->set("mixtureMoments", ctx.texture("mixtureMoments"));
       program_->set("mixtureState", ctx.texture("mixtureState"));

@@ -21,11 +21,11 @@ layout(binding = 0, rgba32f) uniform readonly image2D posW;
 layout(binding = 1, rgba32f) uniform readonly image2D normW;
 layout(binding = 2, rgba16f) uniform readonly image2D baseColorMetallic;
 layout(binding = 3, rgba16f) uniform readonly image2D specRough;
-layout(binding = 4, rgba32f) uniform readonly image2D momentsIn;
-layout(binding = 5, rgba32f) uniform readonly image2D stateIn;
+layout(binding = 4, rgba32f) uniform readonly GUIDING_IMAGE momentsIn;
+layout(binding = 5, rgba32f) uniform readonly GUIDING_IMAGE stateIn;
 layout(binding = 6, std430) readonly buffer Vpls { Vpl v[]; } vpls;
-layout(binding = 7, rgba32f) uniform writeonly image2D momentsOut;
-layout(binding = 8, rgba32f) uniform writeonly image2D stateOut;
+layout(binding = 7, rgba32f) uniform writeonly GUIDING_IMAGE momentsOut;
+layout(binding = 8, rgba32f) uniform writeonly GUIDING_IMAGE stateOut;
 
 layout(push_constant) uniform Constants {
   float kMax;          // epochs after which alpha and N stop changing (10)
@@ -65,6 +65,13 @@ void preload(ivec2 tileOrigin, ivec2 size) {
   }
 }
 
+void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
+  for (int j = 0; j < GUIDING_LOBES; ++j) {
+    imageStore(momentsOut, GUIDING_TEXEL(pixel, j), lobes[j].moments);
+    imageStore(stateOut, GUIDING_TEXEL(pixel, j), lobes[j].extra);
+  }
+}
+
 void main() {
   ivec2 size = ivec2(frameData.frameInfo.xy);
   ivec2 tileOrigin = ivec2(gl_WorkGroupID.xy) * TILE;
@@ -73,12 +80,17 @@ void main() {
 
   ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
   if (any(greaterThanEqual(pixel, size))) return;
-  GuidingState state = GuidingState(imageLoad(momentsIn, pixel), imageLoad(stateIn, pixel));
+  GuidingState lobes[GUIDING_LOBES];
+  bool finite = true;
+  for (int j = 0; j < GUIDING_LOBES; ++j) {
+    lobes[j] = GuidingState(imageLoad(momentsIn, GUIDING_TEXEL(pixel, j)),
+                            imageLoad(stateIn, GUIDING_TEXEL(pixel, j)));
+    finite = finite && guidingStateFinite(lobes[j]);
+  }
   vec4 position = imageLoad(posW, pixel);
-  if (position.w == 0.0 || !guidingStateFinite(state)) {
-    state = guidingInitialState();
-    imageStore(momentsOut, pixel, state.moments);
-    imageStore(stateOut, pixel, state.extra);
+  if (position.w == 0.0 || !finite) {
+    for (int j = 0; j < GUIDING_LOBES; ++j) lobes[j] = guidingInitialState();
+    store(pixel, lobes);
     return;
   }
 
@@ -95,7 +107,8 @@ void main() {
   m.specular = sr.x;
   m.roughness = sr.y;
 
-  uint count = pc.fixedSamples > 0u ? pc.fixedSamples : guidingSampleCount(state.extra.z, pc.kMax);
+  float epochs = min(lobes[0].extra.z, pc.kMax);
+  uint count = pc.fixedSamples > 0u ? pc.fixedSamples : guidingSampleCount(epochs, pc.kMax);
   count = pc.window <= 1u ? 1u : min(count, GUIDING_MAX_SAMPLES);
   // Own VPL first, then count - 1 distinct others of the window: a random start and a stride
   // coprime to 24 walk a permutation of the 24 neighbours.
@@ -158,13 +171,20 @@ void main() {
     training.fitVariance = pc.fitVariance != 0u;
     training.varianceWeight = pc.varianceWeight != 0u;
     training.outlierClamp = pc.outlierClamp;
-    state = guidingStepwiseStep(state, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);
+    guidingMixtureStep(lobes, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);
   } else {
-    state = guidingEmStep(state, squarePoints, weights, brdfPdfs, count, pc.kMax, pc.emIterations);
+    // The paper's rule is for one lobe (MixtureTrain.cpp refuses it with more).
+    lobes[0] = guidingEmStep(lobes[0], squarePoints, weights, brdfPdfs, count, pc.kMax,
+                             pc.emIterations);
   }
   // Robustness where the BRDF is peaked: one Gaussian cannot hold both a glossy reflection
   // and the light around it, and the BRDF share is what covers whatever the lobe misses.
-  if (m.roughness < pc.glossyRoughness) state.extra.y = min(state.extra.y, pc.glossyMaxWeight);
-  imageStore(momentsOut, pixel, state.moments);
-  imageStore(stateOut, pixel, state.extra);
+  if (m.roughness < pc.glossyRoughness) {
+    float total = 0.0;
+    for (int j = 0; j < GUIDING_LOBES; ++j) total += lobes[j].extra.y;
+    if (total > pc.glossyMaxWeight) {
+      for (int j = 0; j < GUIDING_LOBES; ++j) lobes[j].extra.y *= pc.glossyMaxWeight / total;
+    }
+  }
+  store(pixel, lobes);
 }

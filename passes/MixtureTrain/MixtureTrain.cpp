@@ -2,6 +2,8 @@
 // MixtureTrain.comp and docs/guiding.md.
 #include <memory>
 
+#include "common/guiding_lobes.h"
+#include "guidegraph/error.h"
 #include "guidegraph/registry.h"
 
 namespace guidegraph {
@@ -38,6 +40,7 @@ class MixtureTrain : public RenderPass {
               "stepwise: choose pi by a Newton step on the batch's second moment, not EM");
     s.addFloat("outlierClamp", 0.0, 0.0, 1e6,
                "stepwise: cap each training weight at this many mean weights (0: off)");
+    addGuidingLobesParam(s);
     return s;
   }
 
@@ -46,18 +49,29 @@ class MixtureTrain : public RenderPass {
     r.addInput("normW", "shading normal").format(Format::RGBA32F);
     r.addInput("baseColor", "base colour and metallic").format(Format::RGBA16F);
     r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
+    uint32_t lobes = guidingLobes(params());
     r.addInput("moments", "this frame's reprojected moments (from Reproject)")
-        .format(Format::RGBA32F);
-    r.addInput("state", "this frame's reprojected E[XY], pi, k (from Reproject)")
-        .format(Format::RGBA32F);
+        .format(Format::RGBA32F)
+        .layers(lobes);
+    r.addInput("state", "this frame's reprojected E[XY], pi, k, mean weight (from Reproject)")
+        .format(Format::RGBA32F)
+        .layers(lobes);
     r.addInputBuffer("vpl", "the trace's VPL buffer");
-    r.addOutput("mixtureMoments", "trained E[X], E[Y], E[X^2], E[Y^2]").format(Format::RGBA32F);
-    r.addOutput("mixtureState", "trained E[XY], pi, k, 0").format(Format::RGBA32F);
+    r.addOutput("mixtureMoments", "trained E[X], E[Y], E[X^2], E[Y^2], a layer per lobe")
+        .format(Format::RGBA32F)
+        .layers(lobes);
+    r.addOutput("mixtureState", "trained E[XY], pi, k, mean weight, a layer per lobe")
+        .format(Format::RGBA32F)
+        .layers(lobes);
   }
 
   void compile(CompileContext& ctx) override {
+    if (guidingLobes(params()) > 1 && params().getString("rule") == "paper")
+      throw Error("MixtureTrain: lobes > 1 needs rule \"stepwise\" (the paper's rule has one)");
+    ShaderDefines defines = ctx.defines;
+    defineGuidingLobes(defines, params());
     program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
-                                                "MixtureTrain/MixtureTrain.comp", ctx.defines);
+                                                "MixtureTrain/MixtureTrain.comp", defines);
   }
 
   void execute(ExecuteContext& ctx) override {

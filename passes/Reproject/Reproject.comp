@@ -13,10 +13,10 @@ layout(binding = 1, rgba32f) uniform readonly image2D posW;
 layout(binding = 2, rgba32f) uniform readonly image2D normW;
 layout(binding = 3, rgba32f) uniform readonly image2D prevPosW;
 layout(binding = 4, rgba32f) uniform readonly image2D prevNormW;
-layout(binding = 5, rgba32f) uniform readonly image2D prevMoments;
-layout(binding = 6, rgba32f) uniform readonly image2D prevState;
-layout(binding = 7, rgba32f) uniform writeonly image2D momentsOut;
-layout(binding = 8, rgba32f) uniform writeonly image2D stateOut;
+layout(binding = 5, rgba32f) uniform readonly GUIDING_IMAGE prevMoments;
+layout(binding = 6, rgba32f) uniform readonly GUIDING_IMAGE prevState;
+layout(binding = 7, rgba32f) uniform writeonly GUIDING_IMAGE momentsOut;
+layout(binding = 8, rgba32f) uniform writeonly GUIDING_IMAGE stateOut;
 layout(binding = 9, rgba16f) uniform readonly image2D specRough;
 
 layout(push_constant) uniform Constants {
@@ -29,9 +29,11 @@ layout(push_constant) uniform Constants {
   float pad0, pad1;
 } pc;
 
-void store(ivec2 pixel, GuidingState s) {
-  imageStore(momentsOut, pixel, s.moments);
-  imageStore(stateOut, pixel, s.extra);
+void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
+  for (int j = 0; j < GUIDING_LOBES; ++j) {
+    imageStore(momentsOut, GUIDING_TEXEL(pixel, j), lobes[j].moments);
+    imageStore(stateOut, GUIDING_TEXEL(pixel, j), lobes[j].extra);
+  }
 }
 
 bool acceptable(ivec2 texel, ivec2 size, vec3 position, vec3 normal, float viewDistance,
@@ -50,7 +52,8 @@ void main() {
   ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
   ivec2 size = ivec2(frameData.frameInfo.xy);
   if (any(greaterThanEqual(pixel, size))) return;
-  GuidingState state = guidingInitialState();
+  GuidingState state[GUIDING_LOBES];
+  for (int j = 0; j < GUIDING_LOBES; ++j) state[j] = guidingInitialState();
   vec4 position = imageLoad(posW, pixel);
   if (pc.historyValid == 0u || position.w == 0.0) {
     store(pixel, state);
@@ -92,14 +95,31 @@ void main() {
     ivec2 texel = base + candidates[i];
     vec3 oldNormal;
     if (!acceptable(texel, size, position.xyz, normal, viewDistance, oldNormal)) continue;
-    GuidingState old = GuidingState(imageLoad(prevMoments, texel), imageLoad(prevState, texel));
-    if (!guidingStateFinite(old)) break;
-    bool kept = true;
-    if (pc.transformStatistics != 0u) {
-      // Identical normals give identical frames: skip the round trip and its rounding.
-      if (oldNormal != normal) kept = guidingChangeFrame(old, oldNormal, normal);
+    GuidingState old[GUIDING_LOBES];
+    bool finite = true;
+    for (int j = 0; j < GUIDING_LOBES; ++j) {
+      old[j] = GuidingState(imageLoad(prevMoments, GUIDING_TEXEL(texel, j)),
+                            imageLoad(prevState, GUIDING_TEXEL(texel, j)));
+      finite = finite && guidingStateFinite(old[j]);
     }
-    if (kept) state = old;
+    if (!finite) break;
+    // The texel's lobes move whole and in order (never blended with another texel's set). A
+    // lobe whose mean falls below the new hemisphere restarts wide at the centre with the
+    // smallest weight; when every lobe does, the history restarts.
+    uint keptLobes = 0u;
+    for (int j = 0; j < GUIDING_LOBES; ++j) {
+      // Identical normals give identical frames: skip the round trip and its rounding.
+      bool kept = pc.transformStatistics == 0u || oldNormal == normal ||
+                  guidingChangeFrame(old[j], oldNormal, normal);
+      if (kept) {
+        ++keptLobes;
+      } else {
+        vec4 extra = old[j].extra;
+        old[j] = guidingInitialState();
+        old[j].extra = vec4(old[j].extra.x, GUIDING_MIN_WEIGHT / float(GUIDING_LOBES), extra.zw);
+      }
+    }
+    if (keptLobes > 0u) state = old;
     break;
   }
   store(pixel, state);

@@ -2,6 +2,7 @@
 // Reproject.comp and docs/guiding.md.
 #include <memory>
 
+#include "common/guiding_lobes.h"
 #include "guidegraph/registry.h"
 
 namespace guidegraph {
@@ -25,6 +26,7 @@ class Reproject : public RenderPass {
     s.addFloat(
         "glossyRoughness", 0.5, 0.0, 2.0,
         "surfaces with roughness below this count as view-dependent (0: none; above 1: all)");
+    addGuidingLobesParam(s);
     return s;
   }
 
@@ -35,18 +37,24 @@ class Reproject : public RenderPass {
     r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
     r.addInput("prevPosW", "last frame's world position (history edge)").format(Format::RGBA32F);
     r.addInput("prevNormW", "last frame's shading normal (history edge)").format(Format::RGBA32F);
+    uint32_t lobes = guidingLobes(params());
     r.addInput("prevMoments", "last frame's trained moments (history edge from MixtureTrain)")
-        .format(Format::RGBA32F);
-    r.addInput("prevState", "last frame's trained E[XY], pi, k (history edge from MixtureTrain)")
-        .format(Format::RGBA32F);
+        .format(Format::RGBA32F)
+        .layers(lobes);
+    r.addInput("prevState", "last frame's trained E[XY], pi, k, w (history edge from MixtureTrain)")
+        .format(Format::RGBA32F)
+        .layers(lobes);
     r.addOutput("moments", "E[X], E[Y], E[X^2], E[Y^2] in this frame's hemisphere frames")
-        .format(Format::RGBA32F);
-    r.addOutput("state", "E[XY], pi, k, 0").format(Format::RGBA32F);
+        .format(Format::RGBA32F)
+        .layers(lobes);
+    r.addOutput("state", "E[XY], pi, k, mean weight").format(Format::RGBA32F).layers(lobes);
   }
 
   void compile(CompileContext& ctx) override {
+    ShaderDefines defines = ctx.defines;
+    defineGuidingLobes(defines, params());
     program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders, "Reproject/Reproject.comp",
-                                                ctx.defines);
+                                                defines);
   }
 
   void execute(ExecuteContext& ctx) override {

@@ -10,6 +10,20 @@
 
 #include "common/brdf.glsl"
 
+// Gaussian lobes per pixel (a compile-time choice; the paper's is 1). Γ then holds one layer
+// of (E[X], E[Y], E[X^2], E[Y^2]) and (E[XY], pi_j, k, mean weight) per lobe.
+#ifndef GUIDING_LOBES
+#define GUIDING_LOBES 1
+#endif
+// Γ's images: one layer per lobe (an array texture when there are several).
+#if GUIDING_LOBES > 1
+#define GUIDING_IMAGE image2DArray
+#define GUIDING_TEXEL(pixel, lobe) ivec3(pixel, lobe)
+#else
+#define GUIDING_IMAGE image2D
+#define GUIDING_TEXEL(pixel, lobe) (pixel)
+#endif
+
 // Keeps degenerate lobes (all samples in one direction or on a line) invertible with a
 // bounded density: the smallest variance is that of a ~1% wide lobe in the square.
 const float GUIDING_MIN_VARIANCE = 1e-4;
@@ -64,30 +78,59 @@ bool sampleGuidingLobe(GuidingLobe lobe, vec2 u, out vec3 wiLocal) {
   return wiLocal.z > 0.0;
 }
 
-// The mixture density used everywhere a guided sample's pdf is needed (MIS included).
-float guidedMixturePdf(GuidingLobe lobe, BrdfParams m, vec3 wo, vec3 wi) {
-  return lobe.weight * guidingLobePdf(lobe, wi) + (1.0 - lobe.weight) * brdfPdf(m, wo, wi);
+// The mixture density used everywhere a guided sample's pdf is needed (MIS included), for
+// K = GUIDING_LOBES lobes: sum_j pi_j N_j / (2 pi) + (1 - sum_j pi_j) p_brdf.
+float guidedMixturePdf(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo, vec3 wi) {
+  float pdf = 0.0, total = 0.0;
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    pdf += lobes[j].weight * guidingLobePdf(lobes[j], wi);
+    total += lobes[j].weight;
+  }
+  return pdf + (1.0 - total) * brdfPdf(m, wo, wi);
 }
 
-// One sample of the mixture: u.z picks the component. Returns false for a null sample.
-// `guided` tells which component produced it.
-bool sampleGuidedMixture(GuidingLobe lobe, BrdfParams m, vec3 wo, vec3 u, out vec3 wi,
-                         out float pdf, out bool guided) {
-  guided = u.z < lobe.weight;
+// One sample of the mixture: u.z picks the component (lobe j with probability pi_j, else the
+// BRDF). Returns false for a null sample. `guided` tells whether a lobe produced it.
+bool sampleGuidedMixture(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo, vec3 u,
+                         out vec3 wi, out float pdf, out bool guided) {
   pdf = 0.0;
-  if (guided) {
-    if (!sampleGuidingLobe(lobe, u.xy, wi)) return false;
-  } else {
+  guided = false;
+  float cumulative = 0.0;
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    cumulative += lobes[j].weight;
+    if (!guided && u.z < cumulative) {
+      guided = true;
+      if (!sampleGuidingLobe(lobes[j], u.xy, wi)) return false;
+    }
+  }
+  if (!guided) {
     // Reuse u.z's remainder for the BRDF's own lobe choice.
-    float uz = (u.z - lobe.weight) / max(1.0 - lobe.weight, 1e-7);
+    float uz = (u.z - cumulative) / max(1.0 - cumulative, 1e-7);
     float brdfPdfValue;
     vec3 weight;
     if (!brdfSample(m, wo, vec3(u.xy, clamp(uz, 0.0, 0.99999994)), wi, brdfPdfValue, weight)) {
       return false;
     }
   }
-  pdf = guidedMixturePdf(lobe, m, wo, wi);
+  pdf = guidedMixturePdf(lobes, m, wo, wi);
   return pdf > 0.0;
+}
+
+// The single-lobe forms (the other lobes, if any, weigh nothing).
+GuidingLobe[GUIDING_LOBES] guidingSingleLobe(GuidingLobe lobe) {
+  GuidingLobe lobes[GUIDING_LOBES];
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    lobes[j] = lobe;
+    lobes[j].weight = j == 0u ? lobe.weight : 0.0;
+  }
+  return lobes;
+}
+float guidedMixturePdf(GuidingLobe lobe, BrdfParams m, vec3 wo, vec3 wi) {
+  return guidedMixturePdf(guidingSingleLobe(lobe), m, wo, wi);
+}
+bool sampleGuidedMixture(GuidingLobe lobe, BrdfParams m, vec3 wo, vec3 u, out vec3 wi,
+                         out float pdf, out bool guided) {
+  return sampleGuidedMixture(guidingSingleLobe(lobe), m, wo, u, wi, pdf, guided);
 }
 
 // ---- Online EM (Vorba et al. 2014, one lobe) -----------------------------------------------
@@ -239,19 +282,85 @@ vec2 guidingSecondMomentSlope(float pi, float g[GUIDING_MAX_SAMPLES],
   return slope;
 }
 
-GuidingState guidingStepwiseStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
-                                 float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
-                                 float sourcePdfs[GUIDING_MAX_SAMPLES], uint count,
-                                 GuidingTraining t) {
+// The state with k and the mean weight of lobe 0, kept in every lobe's layer alike.
+float guidingEpochs(GuidingState lobes[GUIDING_LOBES]) { return lobes[0].extra.z; }
+
+// Seeds K lobes from a first batch (k = 0) with no BRDF competitor: the heaviest sample seeds
+// lobe 0, then each next lobe the sample farthest (weighted) from the seeds so far (a
+// deterministic k-means++); a few EM iterations among the lobes follow. Returns false when the
+// batch has no usable sample.
+void guidingSeedLobes(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_MAX_SAMPLES],
+                      float ws[GUIDING_MAX_SAMPLES], uint count) {
+  vec2 seeds[GUIDING_LOBES];
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    float best = -1.0;
+    seeds[j] = vec2(0.5);
+    for (uint i = 0u; i < count; ++i) {
+      if (ws[i] == 0.0) continue;
+      float d = 1.0;
+      for (uint l = 0u; l < j; ++l) d = min(d, dot(x[i] - seeds[l], x[i] - seeds[l]));
+      if (ws[i] * d > best) {
+        best = ws[i] * d;
+        seeds[j] = x[i];
+      }
+    }
+  }
+  const float seedVariance = 0.01;
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    lobes[j].moments = vec4(seeds[j], seeds[j] * seeds[j] + seedVariance);
+    lobes[j].extra.x = seeds[j].x * seeds[j].y;
+  }
+  for (int iteration = 0; iteration < (GUIDING_LOBES > 1 ? 4 : 1); ++iteration) {
+    GuidingLobe fit[GUIDING_LOBES];
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) fit[j] = lobeOf(lobes[j]);
+    vec4 moments[GUIDING_LOBES];
+    float xy[GUIDING_LOBES], weight[GUIDING_LOBES];
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+      moments[j] = vec4(0.0);
+      xy[j] = 0.0;
+      weight[j] = 0.0;
+    }
+    for (uint i = 0u; i < count; ++i) {
+      if (ws[i] == 0.0) continue;
+      float g[GUIDING_LOBES];
+      float sum = 0.0;
+      for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+        g[j] = GUIDING_LOBES > 1 ? gaussianSquarePdf(fit[j], x[i]) : 1.0;
+        sum += g[j];
+      }
+      for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+        float r = sum > 0.0 ? g[j] / sum : 1.0 / float(GUIDING_LOBES);
+        moments[j] += ws[i] * r * vec4(x[i], x[i] * x[i]);
+        xy[j] += ws[i] * r * x[i].x * x[i].y;
+        weight[j] += ws[i] * r;
+      }
+    }
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+      if (!(weight[j] > 0.0)) continue;  // an empty lobe keeps its seed
+      lobes[j].moments = moments[j] / weight[j];
+      lobes[j].extra.x = xy[j] / weight[j];
+    }
+  }
+}
+
+// One stepwise EM step of K lobes + BRDF (K = GUIDING_LOBES; K = 1 is the single-lobe rule).
+// Each lobe has its own statistics s_Gj = pi_j s_W and moments; the E-step splits each sample
+// among the lobes and the BRDF by their densities (each lobe's posterior floored, so no lobe
+// starves). The lobes are never blended with other pixels' lobes (Reproject moves a texel's
+// set whole; neighbours share samples, not lobes), so their order only matters within a pixel.
+void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_MAX_SAMPLES],
+                        float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
+                        float sourcePdfs[GUIDING_MAX_SAMPLES], uint count, GuidingTraining t) {
   count = min(count, GUIDING_MAX_SAMPLES);
-  bool untrained = state.extra.z < 0.5;
-  float historyWeight = untrained ? 0.0 : max(state.extra.w, 0.0);
+  float k = guidingEpochs(lobes);
+  bool untrained = k < 0.5;
+  float historyWeight = untrained ? 0.0 : max(lobes[0].extra.w, 0.0);
   float cap = (t.outlierClamp > 0.0 && historyWeight > 0.0) ? t.outlierClamp * historyWeight
                                                               : uintBitsToFloat(0x7f7fffffu);
-  // Weights are scaled by their largest so sums of squares stay finite for any radiance; the
-  // scale is undone where statistics are stored.
   // A sample with sourcePdfs < 0 is not in the training set (a guided sample, a failed one);
   // every other one counts toward the mean weight s_W, a black one as a measured zero.
+  // Weights are scaled by their largest so sums of squares stay finite for any radiance; the
+  // scale is undone where statistics are stored.
   float scale = 0.0, measured = 0.0;
   for (uint i = 0u; i < count; ++i) {
     measured += sourcePdfs[i] >= 0.0 ? 1.0 : 0.0;
@@ -261,97 +370,164 @@ GuidingState guidingStepwiseStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES]
     w[i] = usable ? w[i] : 0.0;
     scale = max(scale, w[i]);
   }
-  if (!(measured > 0.0)) return state;
-  float eta = untrained ? 1.0 : pow(state.extra.z + 1.0, -t.stepExponent);
+  if (!(measured > 0.0)) return;
+  float eta = untrained ? 1.0 : pow(k + 1.0, -t.stepExponent);
+  float nextK = untrained ? 0.0 : min(k + 1.0, GUIDING_MAX_EPOCHS);
   if (!(scale > 0.0)) {
-    // Nothing but darkness: the mean weight decays; the lobe keeps its shape.
-    GuidingState next = state;
-    next.extra.w = (1.0 - eta) * historyWeight;
-    next.extra.z = untrained ? 0.0 : min(state.extra.z + 1.0, GUIDING_MAX_EPOCHS);
-    return next;
+    // Nothing but darkness: the mean weight decays; the lobes keep their shapes.
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+      lobes[j].extra.w = (1.0 - eta) * historyWeight;
+      lobes[j].extra.z = nextK;
+    }
+    return;
   }
-  GuidingLobe lobe = lobeOf(state);
-  float pi = clamp(state.extra.y, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
-  float g[GUIDING_MAX_SAMPLES], b[GUIDING_MAX_SAMPLES], ws[GUIDING_MAX_SAMPLES];
+  GuidingState before[GUIDING_LOBES] = lobes;
   float historyMean = historyWeight / scale;  // the pixel's integral in batch units
-  float total = 0.0, gaussian = 0.0, fitTotal = 0.0;
-  vec4 moments = vec4(0.0);
-  float momentXY = 0.0;
+  float ws[GUIDING_MAX_SAMPLES], b[GUIDING_MAX_SAMPLES];
+  float total = 0.0;
   for (uint i = 0u; i < GUIDING_MAX_SAMPLES; ++i) {
-    g[i] = 0.0;
-    b[i] = 0.0;
-    ws[i] = 0.0;
-    if (i >= count || w[i] == 0.0) continue;
-    ws[i] = min(w[i], cap) / scale;
+    ws[i] = i < count && w[i] > 0.0 ? min(w[i], cap) / scale : 0.0;
+    b[i] = i < count ? brdfPdfs[i] : 0.0;
     total += ws[i];
-    g[i] = gaussianSquarePdf(lobe, x[i]) * INV_TWO_PI;
-    b[i] = brdfPdfs[i];
-    float mixture = pi * g[i] + (1.0 - pi) * b[i];
-    // The posterior has a floor, so a lobe stuck where no light arrives any more (it moved, a
-    // reprojection was wrong) still feels the new samples and moves to them.
-    float posterior = untrained ? 1.0 : (mixture > 0.0 ? pi * g[i] / mixture : 0.5);
-    posterior = max(posterior, GUIDING_MIN_POSTERIOR);
-    gaussian += ws[i] * posterior;
-    float fitWeight = ws[i] * posterior;
-    if (t.fitVariance && !untrained && historyMean > 0.0 && mixture > 0.0) {
+  }
+  float batchW = total / measured;
+  if (untrained) {
+    // The first batch places the lobes; pi stays at its initial value, split evenly.
+    guidingSeedLobes(lobes, x, ws, count);
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+      lobes[j].extra.y = GUIDING_INITIAL_WEIGHT / float(GUIDING_LOBES);
+      lobes[j].extra.z = 1.0;
+      lobes[j].extra.w = batchW * scale;
+    }
+    bool finite = true;
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) finite = finite && guidingStateFinite(lobes[j]);
+    if (!finite) lobes = before;
+    return;
+  }
+  GuidingLobe fit[GUIDING_LOBES];
+  float pis[GUIDING_LOBES];
+  float piTotal = 0.0;
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    fit[j] = lobeOf(lobes[j]);
+    pis[j] = max(lobes[j].extra.y, 0.0);
+    piTotal += pis[j];
+  }
+  if (piTotal > GUIDING_MAX_WEIGHT) {
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) pis[j] *= GUIDING_MAX_WEIGHT / piTotal;
+    piTotal = GUIDING_MAX_WEIGHT;
+  }
+  // E-step and the batch's statistics per lobe (in batch units).
+  vec4 moments[GUIDING_LOBES];
+  float momentXY[GUIDING_LOBES], gaussian[GUIDING_LOBES], fitTotal[GUIDING_LOBES];
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    moments[j] = vec4(0.0);
+    momentXY[j] = 0.0;
+    gaussian[j] = 0.0;
+    fitTotal[j] = 0.0;
+  }
+  for (uint i = 0u; i < count; ++i) {
+    if (ws[i] == 0.0) continue;
+    float g[GUIDING_LOBES];
+    float mixture = (1.0 - piTotal) * b[i];
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+      g[j] = gaussianSquarePdf(fit[j], x[i]) * INV_TWO_PI;
+      mixture += pis[j] * g[j];
+    }
+    float fitScale = 1.0;
+    if (t.fitVariance && historyMean > 0.0 && mixture > 0.0) {
       // f / p relative to the integral: 1 everywhere for a zero-variance density. Bounded so
       // a sample the mixture can hardly produce weighs at most 100x.
-      fitWeight *= clamp(ws[i] * sourcePdfs[i] / (mixture * historyMean), 0.01, 100.0);
+      fitScale = clamp(ws[i] * sourcePdfs[i] / (mixture * historyMean), 0.01, 100.0);
     }
-    fitTotal += fitWeight;
-    moments += fitWeight * vec4(x[i], x[i] * x[i]);
-    momentXY += fitWeight * x[i].x * x[i].y;
-  }
-  // The batch's averaged statistics (in batch units): b_W, b_G and the Gaussian's moments.
-  float batchW = total / measured, batchG = gaussian / measured;
-  // The prior on pi acts on each batch's share, so it weighs the same whatever eta is.
-  float priorShare = GUIDING_INITIAL_WEIGHT * batchW;
-  float batchGPrior = (batchG + t.priorStrength * priorShare) / (1.0 + t.priorStrength);
-  GuidingState next = state;
-  if (fitTotal > 0.0 && batchG > 0.0) {
-    vec4 batchMoments = moments / fitTotal;
-    float batchXY = momentXY / fitTotal;
-    if (t.priorStrength > 0.0) {
-      // Conjugate prior on the covariance: pseudo-weight `priorStrength` of a lobe with the
-      // batch's own mean and variance priorVariance, so the mean is unbiased by the prior.
-      vec2 mean = batchMoments.xy;
-      vec4 prior = vec4(mean, mean * mean + t.priorVariance);
-      batchMoments = (batchMoments + t.priorStrength * prior) / (1.0 + t.priorStrength);
-      batchXY = (batchXY + t.priorStrength * mean.x * mean.y) / (1.0 + t.priorStrength);
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+      // The posterior has a floor, so a lobe stuck where no light arrives any more (it moved,
+      // a reprojection was wrong) still feels the new samples and moves to them.
+      float posterior = mixture > 0.0 ? pis[j] * g[j] / mixture : 0.5 / float(GUIDING_LOBES);
+      posterior = max(posterior, GUIDING_MIN_POSTERIOR);
+      gaussian[j] += ws[i] * posterior;
+      float fitWeight = ws[i] * posterior * fitScale;
+      fitTotal[j] += fitWeight;
+      moments[j] += fitWeight * vec4(x[i], x[i] * x[i]);
+      momentXY[j] += fitWeight * x[i].x * x[i].y;
     }
-    float oldG = untrained ? 0.0 : (1.0 - eta) * pi * historyMean;
-    float newG = oldG + eta * batchG;
-    float share = newG > 0.0 ? eta * batchG / newG : 1.0;
-    next.moments = mix(state.moments, batchMoments, share);
-    next.extra.x = mix(state.extra.x, batchXY, share);
   }
-  float newW = (1.0 - eta) * (untrained ? 0.0 : historyMean) + eta * batchW;
-  float newPi;
-  if (untrained) {
-    newPi = state.extra.y;  // the first batch fits the lobe; pi stays at its initial value
-  } else if (t.varianceWeight) {
-    // One Newton step on the batch's second moment, with the new lobe, bounded and blended
-    // by eta like every other statistic: a stochastic approximation of the minimiser. (Solving
-    // each small batch to its own minimum instead is biased: the clamped minima of noisy
-    // batches skew toward the bounds.) M'' >= 0 (convex), so a flat batch leaves pi alone.
-    GuidingLobe fitted = lobeOf(next);
-    for (uint i = 0u; i < count; ++i)
-      g[i] = ws[i] > 0.0 ? gaussianSquarePdf(fitted, x[i]) * INV_TWO_PI : 0.0;
-    float target = pi;
-    vec2 slope = guidingSecondMomentSlope(pi, g, b, ws, sourcePdfs, count);
-    if (slope.y > 0.0) target = pi - clamp(slope.x / slope.y, -0.25, 0.25);
+  float newW = (1.0 - eta) * historyMean + eta * batchW;
+  float newPis[GUIDING_LOBES];
+  float newPiTotal = 0.0;
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    float batchG = gaussian[j] / measured;
+    if (fitTotal[j] > 0.0 && batchG > 0.0) {
+      vec4 batchMoments = moments[j] / fitTotal[j];
+      float batchXY = momentXY[j] / fitTotal[j];
+      if (t.priorStrength > 0.0) {
+        // Conjugate prior on the covariance: pseudo-weight `priorStrength` of a lobe with the
+        // batch's own mean and variance priorVariance, so the mean is unbiased by the prior.
+        vec2 mean = batchMoments.xy;
+        vec4 prior = vec4(mean, mean * mean + t.priorVariance);
+        batchMoments = (batchMoments + t.priorStrength * prior) / (1.0 + t.priorStrength);
+        batchXY = (batchXY + t.priorStrength * mean.x * mean.y) / (1.0 + t.priorStrength);
+      }
+      float oldG = (1.0 - eta) * pis[j] * historyMean;
+      float newG = oldG + eta * batchG;
+      float share = newG > 0.0 ? eta * batchG / newG : 1.0;
+      lobes[j].moments = mix(lobes[j].moments, batchMoments, share);
+      lobes[j].extra.x = mix(lobes[j].extra.x, batchXY, share);
+    }
+    // The prior on pi acts on each batch's share, so it weighs the same whatever eta is.
+    float priorShare = GUIDING_INITIAL_WEIGHT / float(GUIDING_LOBES) * batchW;
+    float batchGPrior = (batchG + t.priorStrength * priorShare) / (1.0 + t.priorStrength);
+    newPis[j] =
+        newW > 0.0 ? ((1.0 - eta) * pis[j] * historyMean + eta * batchGPrior) / newW : pis[j];
+    newPiTotal += newPis[j];
+  }
+  if (t.varianceWeight) {
+    // One Newton step on the batch's second moment in the guide's total weight, the lobes'
+    // relative weights as EM gave them, bounded and blended by eta like every other
+    // statistic: a stochastic approximation of the minimiser. (Solving each small batch to its
+    // own minimum instead is biased: the clamped minima of noisy batches skew toward the
+    // bounds.) M'' >= 0 (convex), so a flat batch leaves pi alone.
+    float g[GUIDING_MAX_SAMPLES];
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) fit[j] = lobeOf(lobes[j]);
+    for (uint i = 0u; i < GUIDING_MAX_SAMPLES; ++i) {
+      g[i] = 0.0;
+      if (i >= count || ws[i] == 0.0 || !(newPiTotal > 0.0)) continue;
+      for (uint j = 0u; j < GUIDING_LOBES; ++j)
+        g[i] += newPis[j] / newPiTotal * gaussianSquarePdf(fit[j], x[i]) * INV_TWO_PI;
+    }
+    float target = piTotal;
+    vec2 slope = guidingSecondMomentSlope(piTotal, g, b, ws, sourcePdfs, count);
+    if (slope.y > 0.0) target = piTotal - clamp(slope.x / slope.y, -0.25, 0.25);
     target = clamp(target, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
     target = (target + t.priorStrength * GUIDING_INITIAL_WEIGHT) / (1.0 + t.priorStrength);
-    newPi = mix(pi, target, eta);
-  } else {
-    newPi = newW > 0.0 ? ((1.0 - eta) * pi * historyMean + eta * batchGPrior) / newW : pi;
+    float chosen = mix(piTotal, target, eta);
+    for (uint j = 0u; j < GUIDING_LOBES; ++j)
+      newPis[j] = newPiTotal > 0.0 ? newPis[j] * chosen / newPiTotal : chosen / float(GUIDING_LOBES);
+    newPiTotal = chosen;
   }
-  next.extra.y = clamp(newPi, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
-  next.extra.z = min(state.extra.z + 1.0, GUIDING_MAX_EPOCHS);
-  next.extra.w = newW * scale;
-  if (!guidingStateFinite(next) || !(next.extra.w >= 0.0)) return state;
-  return next;
+  // pi in total within [GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT], as for one lobe.
+  float bounded = clamp(newPiTotal, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
+  bool finite = true;
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    float pi = newPiTotal > 0.0 ? newPis[j] * bounded / newPiTotal : bounded / float(GUIDING_LOBES);
+    lobes[j].extra.y = pi;
+    lobes[j].extra.z = nextK;
+    lobes[j].extra.w = newW * scale;
+    finite = finite && guidingStateFinite(lobes[j]) && lobes[j].extra.w >= 0.0;
+  }
+  if (!finite) lobes = before;
 }
+
+#if GUIDING_LOBES == 1
+// The single-lobe form of guidingMixtureStep (the pixel's whole Γ is one GuidingState).
+GuidingState guidingStepwiseStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
+                                 float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
+                                 float sourcePdfs[GUIDING_MAX_SAMPLES], uint count,
+                                 GuidingTraining t) {
+  GuidingState lobes[1] = GuidingState[1](state);
+  guidingMixtureStep(lobes, x, w, brdfPdfs, sourcePdfs, count, t);
+  return lobes[0];
+}
+#endif
 
 // ---- Moving Γ between hemisphere frames (Reproject) -----------------------------------------
 // The frame of a normal is deterministic (orthonormalBasis), so a state is tied to the normal

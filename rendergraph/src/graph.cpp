@@ -305,6 +305,10 @@ void Graph::Impl::validateEdges(const GraphDesc& desc) {
       fail(e.path, "format mismatch: '" + a + "' is " + std::string(formatName(out.format)) +
                        " but '" + b + "' expects " + std::string(formatName(in.format)));
     }
+    if (in.kind == ResourceKind::Texture && in.layers != out.layers) {
+      fail(e.path, "layer mismatch: '" + a + "' has " + std::to_string(out.layers) +
+                       " array layers but '" + b + "' expects " + std::to_string(in.layers));
+    }
     if (in.kind == ResourceKind::Texture && !sameSize(out, in)) {
       fail(e.path, "size mismatch: '" + a + "' is " + sizeText(out) + " but '" + b + "' expects " +
                        sizeText(in));
@@ -623,13 +627,14 @@ void Graph::Impl::allocate() {
       t.texture.format = r.desc.format;
       t.texture.width = r.width;
       t.texture.height = r.height;
+      t.texture.layers = r.desc.layers;
       t.texture.usage = usage;
       VkImageCreateInfo info{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
       info.imageType = VK_IMAGE_TYPE_2D;
       info.format = vkFormat;
       info.extent = {r.width, r.height, 1};
       info.mipLevels = 1;
-      info.arrayLayers = 1;
+      info.arrayLayers = r.desc.layers;
       info.samples = VK_SAMPLE_COUNT_1_BIT;
       info.tiling = VK_IMAGE_TILING_OPTIMAL;
       info.usage = usage;
@@ -687,9 +692,9 @@ void Graph::Impl::allocate() {
       }
       VkImageViewCreateInfo view{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
       view.image = t.texture.image;
-      view.viewType = VK_IMAGE_VIEW_TYPE_2D;
+      view.viewType = t.texture.layers > 1 ? VK_IMAGE_VIEW_TYPE_2D_ARRAY : VK_IMAGE_VIEW_TYPE_2D;
       view.format = toVkFormat(t.texture.format);
-      view.subresourceRange = {t.texture.aspect(), 0, 1, 0, 1};
+      view.subresourceRange = {t.texture.aspect(), 0, 1, 0, t.texture.layers};
       vkCheck(vkCreateImageView(dev, &view, nullptr, &t.texture.view), "vkCreateImageView");
     }
   }
@@ -817,7 +822,7 @@ void exitBarrier(VkCommandBuffer cmd, Texture* texture, Buffer* buffer, const Re
     image.newLayout = exit.layout;
     image.srcQueueFamilyIndex = image.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
     image.image = texture->image;
-    image.subresourceRange = {texture->aspect(), 0, 1, 0, 1};
+    image.subresourceRange = {texture->aspect(), 0, 1, 0, texture->layers};
     dependency.imageMemoryBarrierCount = 1;
     dependency.pImageMemoryBarriers = &image;
   } else {
@@ -901,7 +906,7 @@ void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame) {
       Texture& prev = g.previous(r, frame);
       transitionTexture(cmd, prev, transferDestination(), true);
       VkClearColorValue zero{};
-      VkImageSubresourceRange range{prev.aspect(), 0, 1, 0, 1};
+      VkImageSubresourceRange range{prev.aspect(), 0, 1, 0, prev.layers};
       vkCmdClearColorImage(cmd, prev.image, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &zero, 1, &range);
     }
   }
@@ -981,7 +986,7 @@ void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame) {
       transitionTexture(cmd, host, transferSource());
       transitionTexture(cmd, copy, transferDestination());
       VkImageCopy region{};
-      region.srcSubresource = {host.aspect(), 0, 0, 1};
+      region.srcSubresource = {host.aspect(), 0, 0, host.layers};
       region.dstSubresource = region.srcSubresource;
       region.extent = {host.width, host.height, 1};
       vkCmdCopyImage(cmd, host.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, copy.image,

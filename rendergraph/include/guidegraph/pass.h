@@ -37,6 +37,9 @@ struct PortDesc {
   float scale = 1.0f;
   uint32_t fixedWidth = 0;
   uint32_t fixedHeight = 0;
+  // Textures: array layers (> 1: a 2D array texture, image2DArray in GLSL). An edge's two
+  // ends must agree.
+  uint32_t layers = 1;
   // Buffers: bytesPerPixel * frame pixels + fixedBytes.
   uint64_t bytesPerPixel = 0;
   uint64_t fixedBytes = 0;
@@ -66,6 +69,10 @@ class PortBuilder {
   PortBuilder& fixedSize(uint32_t w, uint32_t h) {
     desc_.fixedWidth = w;
     desc_.fixedHeight = h;
+    return *this;
+  }
+  PortBuilder& layers(uint32_t n) {
+    desc_.layers = n < 1 ? 1 : n;
     return *this;
   }
   PortBuilder& bytesPerPixel(uint64_t b) {

@@ -29,6 +29,21 @@ GuidingLobe lobe() {
   return l;
 }
 
+// Compiled with GUIDING_LOBES = K > 1: K lobes from the one above, lobe j's mean moved by
+// j (0.37, 0.61) (wrapped into the square, so some sit at edges), its covariance widened by
+// 1 + j / 2, and pi split unevenly (weights 1, 2, ..., K).
+GuidingLobe[GUIDING_LOBES] lobes() {
+  GuidingLobe ls[GUIDING_LOBES];
+  float total = 0.5 * float(GUIDING_LOBES * (GUIDING_LOBES + 1));
+  for (int j = 0; j < GUIDING_LOBES; ++j) {
+    ls[j] = lobe();
+    ls[j].mean = fract(ls[j].mean + float(j) * vec2(0.37, 0.61));
+    ls[j].covariance *= 1.0 + 0.5 * float(j);
+    ls[j].weight = lobe().weight * float(j + 1) / total;
+  }
+  return ls;
+}
+
 // (cos theta, phi) of wi itself.
 const uint CHART_DIRECTION = 0u;
 // (cos theta, phi) of the half vector stretched to the alpha = 1 configuration, where a GGX
@@ -81,7 +96,7 @@ bool fromChart(vec2 c, out vec3 wi, out float jacobian) {
 float distributionPdf(vec3 wi) {
   if (pc.distribution == DISTRIBUTION_COSINE) return wi.z > 0.0 ? cosineHemispherePdf(wi.z) : 0.0;
   if (pc.distribution == DISTRIBUTION_UNIFORM) return wi.z >= 0.0 ? uniformHemispherePdf() : 0.0;
-  if (pc.distribution == DISTRIBUTION_GUIDED) return guidedMixturePdf(lobe(), material(), outgoing(), wi);
+  if (pc.distribution == DISTRIBUTION_GUIDED) return guidedMixturePdf(lobes(), material(), outgoing(), wi);
   return brdfPdf(material(), outgoing(), wi);
 }
 
@@ -100,7 +115,7 @@ bool sampleDistribution(vec3 u, out vec3 wi, out float pdf, out vec3 weight) {
   }
   if (pc.distribution == DISTRIBUTION_GUIDED) {
     bool guided;
-    bool ok = sampleGuidedMixture(lobe(), material(), outgoing(), u, wi, pdf, guided);
+    bool ok = sampleGuidedMixture(lobes(), material(), outgoing(), u, wi, pdf, guided);
     weight = ok ? brdfEvalCos(material(), outgoing(), wi) / pdf : vec3(0.0);
     return ok;
   }
