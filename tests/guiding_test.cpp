@@ -211,6 +211,11 @@ std::shared_ptr<const Scene> providedScene(const std::string& name) {
       loadScene(sourceDir() / "samples/scenes" / (name + ".scene.json")));
 }
 
+// Parameter overrides giving every guiding pass of pg.json `lobes` Gaussians.
+std::vector<std::tuple<std::string, std::string, Json>> withLobes(int lobes) {
+  return {{"reproject", "lobes", lobes}, {"trace", "lobes", lobes}, {"train", "lobes", lobes}};
+}
+
 class GuidedGraph : public GraphTest {
  protected:
   std::unique_ptr<Graph> build(GpuScene& scene, const GraphDesc& desc, uint32_t w, uint32_t h,
@@ -255,25 +260,32 @@ TEST_F(GuidedGraph, FirstFrameEqualsTheUnguidedFrame) {
             readTexture(device, pg->texture("trace.color")));
 }
 
-// A static camera keeps every pixel's history: after 12 frames k has reached kMax wherever
-// there is geometry that received light, and pi stays within its bounds.
+// A static camera keeps every pixel's history: after 12 frames k has counted every frame (the
+// stepwise rule of pg.json) or reached kMax (the paper's rule) wherever there is geometry that
+// received light, and pi stays within its bounds.
 TEST_F(GuidedGraph, StaticCameraKeepsAndTrainsHistory) {
   GpuScene scene(device, providedScene("cornell-box"));
-  auto pg = build(scene, shippedGraph("pg", {"train.mixtureState", "gbuffer.posW"}), 32, 32);
-  for (int f = 0; f < 12; ++f) pg->execute();
-  std::vector<float> state = readTexture(device, pg->texture("train.mixtureState"));
-  std::vector<float> pos = readTexture(device, pg->texture("gbuffer.posW"));
-  size_t geometry = 0, trained = 0;
-  for (size_t i = 0; i < state.size() / 4; ++i) {
-    float pi = state[4 * i + 1], k = state[4 * i + 2];
-    EXPECT_GE(pi, 0.02f);
-    EXPECT_LE(pi, 0.95f);
-    if (pos[4 * i + 3] == 0.0f) continue;
-    ++geometry;
-    trained += k == 10.0f;
+  for (bool paperRule : {false, true}) {
+    SCOPED_TRACE(paperRule ? "the paper's rule" : "pg.json's rule");
+    std::vector<std::tuple<std::string, std::string, Json>> params;
+    if (paperRule) params.push_back({"train", "rule", "paper"});
+    auto pg =
+        build(scene, shippedGraph("pg", {"train.mixtureState", "gbuffer.posW"}, params), 32, 32);
+    for (int f = 0; f < 12; ++f) pg->execute();
+    std::vector<float> state = readTexture(device, pg->texture("train.mixtureState"));
+    std::vector<float> pos = readTexture(device, pg->texture("gbuffer.posW"));
+    size_t geometry = 0, trained = 0;
+    for (size_t i = 0; i < state.size() / 4; ++i) {
+      float pi = state[4 * i + 1], k = state[4 * i + 2];
+      EXPECT_GE(pi, 0.02f);
+      EXPECT_LE(pi, 0.95f);
+      if (pos[4 * i + 3] == 0.0f) continue;
+      ++geometry;
+      trained += k == (paperRule ? 10.0f : 12.0f);
+    }
+    ASSERT_GT(geometry, 500u);
+    EXPECT_GE(trained, geometry * 95 / 100);
   }
-  ASSERT_GT(geometry, 500u);
-  EXPECT_GE(trained, geometry * 95 / 100);
 }
 
 // On glossy surfaces the learned lobe follows the view, so a camera move that turns the view
@@ -316,12 +328,28 @@ TEST_F(GuidedGraph, GlossyHistoryRestartsWhenTheViewTurns) {
 // alarms while a real bias of a few percent shows.
 TEST_F(GuidedGraph, UnbiasedOnEveryProvidedScene) {
   constexpr uint32_t kW = 32, kH = 18, kFrames = 64, kBlocks = 3;
-  for (const char* name : {"cornell-box", "sponza", "sponza-glossy", "shaderball"}) {
-    SCOPED_TRACE(name);
+  struct Case {
+    const char* scene;
+    int lobes;
+    bool paperRule;
+  };
+  const Case cases[] = {
+      {"cornell-box", 1, false},  {"sponza", 1, false},     {"sponza-glossy", 1, false},
+      {"shaderball", 1, false},   {"ajar-door", 1, false},  {"cornell-indirect", 1, false},
+      {"glossy-floor", 1, false}, {"ajar-door", 2, false},  {"cornell-indirect", 4, false},
+      {"cornell-box", 1, true},   {"glossy-floor", 1, true}};
+  for (const Case& c : cases) {
+    std::string name = c.scene;
+    SCOPED_TRACE(name + ", " + std::to_string(c.lobes) + " lobe(s)" +
+                 (c.paperRule ? ", the paper's rule" : ""));
     GpuScene scene(device, providedScene(name));
+    auto guidedParams = withLobes(c.lobes);
+    if (c.paperRule) guidedParams.push_back({"train", "rule", "paper"});
     std::vector<std::vector<double>> perFrame[2];
     for (int guided = 0; guided < 2; ++guided) {
-      auto graph = build(scene, shippedGraph(guided ? "pg" : "pt", {}), kW, kH, 7 + guided);
+      auto graph =
+          build(scene, guided ? shippedGraph("pg", {}, guidedParams) : shippedGraph("pt", {}), kW,
+                kH, 7 + guided);
       for (uint32_t f = 0; f < kFrames; ++f) {
         graph->execute();
         std::vector<float> c = readTexture(device, graph->texture("trace.color"));
@@ -387,43 +415,63 @@ TEST_F(GuidedGraph, TrainedGuidingIsNoNoisier) {
 }
 
 // 10,000 frames on a small image with the camera moving back and forth (reprojection,
-// rejection and re-training all the time): Accumulate sums every frame's colour and Γ, and a
-// single NaN or Inf in any frame would stay in the sum; π and k are checked along the way.
+// rejection and re-training all the time), with one lobe and with two: Accumulate sums every
+// frame's colour (and, with one lobe, Γ), and a single NaN or Inf in any frame would stay in
+// the sum; Γ itself is read back every 10th frame: finite, the lobes' pi in total within
+// [0.02, 0.95], k and the mean weight in range.
 TEST_F(GuidedGraph, StaysFiniteAndInRangeOver10000Frames) {
   auto scene = providedScene("cornell-box");
   GpuScene gpu(device, scene);
-  std::ifstream in(sourceDir() / "graphs/pg.json");
-  Json j = Json::parse(in);
-  j["passes"]["sumColor"] = {{"type", "Accumulate"}};
-  j["passes"]["sumState"] = {{"type", "Accumulate"}};
-  j["passes"]["sumMoments"] = {{"type", "Accumulate"}};
-  j["edges"].push_back({"trace.color", "sumColor.input"});
-  j["edges"].push_back({"train.mixtureState", "sumState.input"});
-  j["edges"].push_back({"train.mixtureMoments", "sumMoments.input"});
-  for (const char* o :
-       {"sumColor.output", "sumState.output", "sumMoments.output", "train.mixtureState"})
-    j["outputs"].push_back(o);
-  auto graph = build(gpu, GraphDesc::parse(j.dump(), "pg-sums.json"), 8, 8);
-  Camera base = scene->camera;
-  for (uint32_t f = 0; f < 10000; ++f) {
-    Camera c = base;
-    float t = float(f % 64) / 64.0f;
-    c.position += glm::vec3(0.3f * std::sin(6.2831853f * t), 0.0f, 0.0f);
-    graph->setCamera(c);
-    graph->execute();
-    if ((f + 1) % 2500 == 0) {
+  for (int lobes : {1, 2}) {
+    SCOPED_TRACE(std::to_string(lobes) + " lobe(s)");
+    std::ifstream in(sourceDir() / "graphs/pg.json");
+    Json j = Json::parse(in);
+    j["passes"]["sumColor"] = {{"type", "Accumulate"}};
+    j["edges"].push_back({"trace.color", "sumColor.input"});
+    std::vector<std::string> sums{"sumColor.output"};
+    if (lobes == 1) {
+      j["passes"]["sumState"] = {{"type", "Accumulate"}};
+      j["passes"]["sumMoments"] = {{"type", "Accumulate"}};
+      j["edges"].push_back({"train.mixtureState", "sumState.input"});
+      j["edges"].push_back({"train.mixtureMoments", "sumMoments.input"});
+      sums.insert(sums.end(), {"sumState.output", "sumMoments.output"});
+    }
+    for (const std::string& o : sums) j["outputs"].push_back(o);
+    for (const char* o : {"train.mixtureState", "train.mixtureMoments"}) j["outputs"].push_back(o);
+    GraphDesc desc = GraphDesc::parse(j.dump(), "pg-sums.json");
+    for (const auto& [pass, param, value] : withLobes(lobes)) desc.setParam(pass, param, value);
+    auto graph = build(gpu, desc, 8, 8);
+    Camera base = scene->camera;
+    for (uint32_t f = 0; f < 10000; ++f) {
+      Camera c = base;
+      float t = float(f % 64) / 64.0f;
+      c.position += glm::vec3(0.3f * std::sin(6.2831853f * t), 0.0f, 0.0f);
+      graph->setCamera(c);
+      graph->execute();
+      if ((f + 1) % 10 != 0) continue;
       std::vector<float> state = readTexture(device, graph->texture("train.mixtureState"));
-      for (size_t i = 0; i < state.size() / 4; ++i) {
-        ASSERT_GE(state[4 * i + 1], 0.02f) << "frame " << f;
-        ASSERT_LE(state[4 * i + 1], 0.95f) << "frame " << f;
-        ASSERT_GE(state[4 * i + 2], 0.0f) << "frame " << f;
-        ASSERT_LE(state[4 * i + 2], 10.0f) << "frame " << f;
+      std::vector<float> moments = readTexture(device, graph->texture("train.mixtureMoments"));
+      for (float v : moments) ASSERT_TRUE(std::isfinite(v)) << "frame " << f;
+      size_t pixels = state.size() / 4 / size_t(lobes);
+      for (size_t i = 0; i < pixels; ++i) {
+        float pi = 0.0f;
+        for (int l = 0; l < lobes; ++l) {
+          const float* texel = &state[(size_t(l) * pixels + i) * 4];
+          for (int c4 = 0; c4 < 4; ++c4) ASSERT_TRUE(std::isfinite(texel[c4])) << "frame " << f;
+          pi += texel[1];
+          ASSERT_GE(texel[2], 0.0f) << "frame " << f;
+          ASSERT_LE(texel[2], 65536.0f) << "frame " << f;
+          ASSERT_GE(texel[3], 0.0f) << "frame " << f;
+        }
+        // A new history holds the initial pi in every layer (unused until trained).
+        ASSERT_GE(pi, 0.02f * 0.999f) << "frame " << f;
+        ASSERT_LE(pi, 0.95f * 1.001f) << "frame " << f;
       }
     }
-  }
-  for (const char* sum : {"sumColor.output", "sumState.output", "sumMoments.output"}) {
-    for (float v : readTexture(device, graph->texture(sum)))
-      ASSERT_TRUE(std::isfinite(v)) << sum << " saw a non-finite value";
+    for (const std::string& sum : sums) {
+      for (float v : readTexture(device, graph->texture(sum)))
+        ASSERT_TRUE(std::isfinite(v)) << sum << " saw a non-finite value";
+    }
   }
 }
 

@@ -15,8 +15,9 @@ class MixtureTrain : public RenderPass {
     ParamSchema s;
     s.addFloat("kMax", 10.0, 1.0, 1000.0,
                "epochs after which the smoothing factor 0.7^k and the VPL count stop changing");
-    s.addInt("fixedSamples", 0, 0, 20,
-             "VPLs per pixel and frame; 0: the adaptive N = (1 - min(k/kMax, 1)) * 15 + 5");
+    s.addInt("fixedSamples", 0, 0, 25,
+             "VPLs per pixel and frame (25: the whole 5x5 window); 0: the adaptive N = "
+             "(1 - min(k/kMax, 1)) * 15 + 5");
     s.addBool("neighbours", true, "train on the VPLs of the 5x5 window, not only the pixel's own");
     s.addBool("allSamples", false,
               "train on guided samples too (the paper found this drives pi to 1: an ablation)");

@@ -139,7 +139,7 @@ bool sampleGuidedMixture(GuidingLobe lobe, BrdfParams m, vec3 wo, vec3 u, out ve
 const float GUIDING_INITIAL_WEIGHT = 0.05;  // a new history's pi (the paper)
 const float GUIDING_MIN_WEIGHT = 0.02;      // pi stays within these, so neither component
 const float GUIDING_MAX_WEIGHT = 0.95;      // of the mixture is ever switched off
-const uint GUIDING_MAX_SAMPLES = 20u;
+const uint GUIDING_MAX_SAMPLES = 25u;  // the whole 5x5 window
 
 struct GuidingState {
   vec4 moments;  // E[X], E[Y], E[X^2], E[Y^2]

@@ -38,6 +38,9 @@ struct Spec {
   uint32_t trainFrames = 0;
   float fps = 2.0f;
   std::vector<std::string> referenceParams;  // overrides of graphs/reference.json
+  // Per-scene reference sample counts where `referenceSpp` is not enough (small scenes with
+  // hard light paths converge slowly but render fast).
+  std::map<std::string, uint32_t> referenceSppByScene;
   // Cost at larger sizes: these configurations' per-pass GPU times, each size, same run.
   std::vector<std::string> costSizes, costConfigs;
   uint32_t costFrames = 5;
@@ -80,6 +83,16 @@ Spec loadSpec(const std::filesystem::path& file) {
     s.height = j["size"][1].get<uint32_t>();
   }
   s.referenceSpp = field<uint32_t>(j, f, "referenceSpp", s.referenceSpp);
+  if (j.contains("referenceSppByScene")) {
+    const Json& by = j["referenceSppByScene"];
+    if (!by.is_object()) throw Error(f + ": referenceSppByScene: expected {\"scene\": spp, ...}");
+    for (const auto& [scene, spp] : by.items()) {
+      if (!spp.is_number_unsigned() || spp.get<uint64_t>() == 0 || spp.get<uint64_t>() > 1u << 20)
+        throw Error(f + ": referenceSppByScene." + scene +
+                    ": expected a whole number of samples in [1, 1048576]");
+      s.referenceSppByScene[scene] = spp.get<uint32_t>();
+    }
+  }
   s.warmup = field<uint32_t>(j, f, "warmup", s.warmup);
   s.frames = std::max(1u, field<uint32_t>(j, f, "frames", s.frames));
   s.movingFrames = field<uint32_t>(j, f, "movingFrames", s.movingFrames);
@@ -243,8 +256,10 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
   std::ostringstream md;
   md << "# " << spec.name << "\n\n"
      << spec.description << "\n\nDevice: " << device.name() << ". Size " << spec.width << "x"
-     << spec.height << "; references: " << spec.referenceSpp
-     << " spp of graphs/reference.json (cached by input hash). Times are medians of GPU "
+     << spec.height << "; references: " << spec.referenceSpp << " spp";
+  for (const auto& [scene, spp] : spec.referenceSppByScene)
+    md << " (" << scene << ": " << spp << ")";
+  md << " of graphs/reference.json (cached by input hash). Times are medians of GPU "
         "timestamps over "
      << spec.frames << " frames after " << spec.warmup << " warm-up frames and " << spec.trainFrames
      << " training frames, for the configuration's own passes. Errors: FLIP (LDR, 67 ppd), "
@@ -260,7 +275,9 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
     request.scene = sceneFile;
     request.width = spec.width;
     request.height = spec.height;
-    request.spp = spec.referenceSpp;
+    auto sppOverride = spec.referenceSppByScene.find(sceneName);
+    request.spp =
+        sppOverride == spec.referenceSppByScene.end() ? spec.referenceSpp : sppOverride->second;
     request.params = spec.referenceParams;
     std::filesystem::path staticReference = references.ensure(device, registry, *shaders, request);
     std::vector<std::filesystem::path> movingReferences;
