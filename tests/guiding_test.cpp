@@ -229,6 +229,27 @@ class GuidedGraph : public GraphTest {
   }
 };
 
+// Lobe counts that disagree between the guiding passes fail at compile time on the edge that
+// joins them, and more than one lobe needs the stepwise rule; both name the file and the cause.
+TEST_F(GuidedGraph, LobeCountsMustAgree) {
+  GpuScene scene(device, providedScene("cornell-box"));
+  auto message = [&](const std::vector<std::tuple<std::string, std::string, Json>>& params) {
+    try {
+      build(scene, shippedGraph("pg", {}, params), 8, 8);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_THAT(message({{"train", "lobes", 2}}),
+              ::testing::HasSubstr("pg.json: edges[16]: layer mismatch: 'reproject.moments' has 1 "
+                                   "array layers but 'train.moments' expects 2"));
+  auto paper = withLobes(2);
+  paper.push_back({"train", "rule", "paper"});
+  EXPECT_THAT(message(paper), ::testing::HasSubstr("lobes > 1 needs rule \"stepwise\""));
+  EXPECT_EQ(message(withLobes(4)), "no error");
+}
+
 // Unguided, the mixture passes are culled; guided, they run.
 TEST_F(GuidedGraph, UnguidedTwinCullsTheMixturePasses) {
   GpuScene scene(device, providedScene("cornell-box"));
