@@ -26,6 +26,7 @@ add_executable(guidegraph_tests
   scene/real_scene_tests.cpp
   scene/test_util.cpp
   embed_test.cpp
+  ceiling_fit_test.cpp
 )
 target_link_libraries(guidegraph_tests PRIVATE guidegraph guidegraph_passes guidegraph_cli_lib GTest::gmock GTest::gtest_main)
 target_include_directories(guidegraph_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

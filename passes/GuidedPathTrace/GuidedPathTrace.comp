@@ -29,10 +29,19 @@ layout(binding = 12, rgba32f) uniform readonly GUIDING_IMAGE mixtureMoments;
 layout(binding = 13, rgba32f) uniform readonly GUIDING_IMAGE mixtureState;
 #endif
 #ifdef UNIFORM_FIRST_BOUNCE
-// The bench-ceiling's probe, per pixel: the first bounce's point (u, v) in the equal-area
-// square of the shading frame, f = luminance(Li brdf cos) per unit solid angle (Li with its MIS
-// weight; -1: background) and the BRDF's solid-angle pdf there.
+// The bench-ceiling's probe, three vec4 per pixel, so that any first-bounce density's MIS
+// weights can be recomputed afterwards (luminances of brdf cos times radiance, per unit solid
+// angle; square points in the pixel's equal-area square):
+//   [0] the bounce's point (u, v), what reaches x along it beyond the first segment's emission
+//       (-1: background), the BRDF's pdf there;
+//   [1] the first segment's emission, unweighted, and its light-sampling pdf (0: never light
+//       sampled), the next-event sample's point (u, v);
+//   [2] the next-event sample's unweighted value (brdf cos Le / pdf), its light pdf (-1: a delta
+//       light), the BRDF's pdf in its direction, 0.
 layout(binding = 14, std430) writeonly buffer Probes { vec4 p[]; } probes;
+bool probeRecording = false;  // set around the first hit's next-event estimation
+vec4 probeLight = vec4(0.0, 0.0, 0.5, 0.5);
+float probeLightBrdfPdf = 0.0;
 #endif
 
 layout(push_constant) uniform Constants {
@@ -103,6 +112,13 @@ void directLight(Surface s, BrdfParams m, Strategy strategy, vec3 woLocal, vec3 
   vec3 origin = offsetOrigin(s.position, s.geometricNormal, ls.direction);
   float tMax = ls.distance == kInfinity ? kInfinity : ls.distance * (1.0 - 1e-3);
   if (occluded(origin, ls.direction, tMax)) return;
+#ifdef UNIFORM_FIRST_BOUNCE
+  if (probeRecording) {
+    probeLight = vec4(luminance((fd + fs) * ls.radiance) / ls.pdf, ls.delta ? -1.0 : ls.pdf,
+                      hemisphereToSquareEqualArea(wiLocal));
+    probeLightBrdfPdf = brdfPdf(m, woLocal, wiLocal);
+  }
+#endif
   float weight = ls.delta ? 1.0 : powerHeuristic(ls.pdf, scatterPdf(strategy, m, woLocal, wiLocal));
   vec3 scale = ls.radiance * (weight / ls.pdf);
   diffuse = fd * scale;
@@ -141,7 +157,9 @@ void main() {
     imageStore(specularAlbedoOut, pixel, vec4(0.0));
     vpls.v[pixelIndex] = vpl;
 #ifdef UNIFORM_FIRST_BOUNCE
-    probes.p[pixelIndex] = vec4(0.0, 0.0, -1.0, 0.0);
+    probes.p[3u * pixelIndex] = vec4(0.0, 0.0, -1.0, 0.0);
+    probes.p[3u * pixelIndex + 1u] = vec4(0.0);
+    probes.p[3u * pixelIndex + 2u] = vec4(0.0);
 #endif
     return;
   }
@@ -194,7 +212,13 @@ void main() {
   // Next-event estimation at the first hit.
   {
     vec3 d, sp;
+#ifdef UNIFORM_FIRST_BOUNCE
+    probeRecording = true;
+#endif
     directLight(s, m, strategy, woLocal, t, b, rng, d, sp);
+#ifdef UNIFORM_FIRST_BOUNCE
+    probeRecording = false;
+#endif
     diffuseLight += clampContribution(d);
     specularLight += clampContribution(sp);
   }
@@ -238,6 +262,10 @@ void main() {
   vec3 beta = vec3(1.0);
   float previousPdf = pdf;
   vec3 origin = offsetOrigin(s.position, s.geometricNormal, direction);
+#ifdef UNIFORM_FIRST_BOUNCE
+  vec3 probeEmission = vec3(0.0), probeFirstTerm = vec3(0.0);
+  float probeEmissionPdf = 0.0;
+#endif
   if (alive) {
     vpl.positionPdf.w = strategy.kind != STRATEGY_BRDF ? brdfPdf(m, woLocal, wiLocal) : pdf;
     vpl.normalPdf.w = pdf;
@@ -274,6 +302,19 @@ void main() {
       // Unweighted, the VPL holds all that arrives; MIS-weighted, only what this strategy
       // contributes to the pixel (emission NEE at x also finds weighs less).
       li += bounce == 0u && pc.vplMisWeighted == 0u ? arriving : toPixel;
+#ifdef UNIFORM_FIRST_BOUNCE
+      if (bounce == 0u) {
+        // The emission unweighted and how light sampling finds it (0: never, MIS weight 1).
+        probeEmission = arriving;
+        probeEmissionPdf = hitSomething ? 0.0 : escapedLightPdf(direction);
+#ifdef HAS_EMISSIVE_TRIANGLES
+        if (hitSomething && any(greaterThan(arriving, vec3(0.0))))
+          probeEmissionPdf = emissiveLightPdf(hit.triangle, hit.t * hit.t,
+                                              dot(hs.geometricNormal, -direction));
+#endif
+        probeFirstTerm = pc.vplMisWeighted == 0u ? arriving : toPixel;
+      }
+#endif
       diffuseLight += clampContribution(firstDiffuseWeight * toPixel);
       specularLight += clampContribution(firstSpecularWeight * toPixel);
       if (!hitSomething || bounce + 1u >= pc.maxBounces) break;
@@ -312,10 +353,15 @@ void main() {
 #ifdef UNIFORM_FIRST_BOUNCE
   {
     // A direction below the surface is a sample whose value is 0.
-    vec3 liProbe = alive && isFiniteVec(li) ? li : vec3(0.0);
-    float f = max(luminance(liProbe * brdfEvalCos(m, woLocal, wiLocal)), 0.0);
-    probes.p[pixelIndex] =
-        vec4(hemisphereToSquareEqualArea(wiLocal), f, brdfPdf(m, woLocal, wiLocal));
+    vec3 fr = brdfEvalCos(m, woLocal, wiLocal);
+    vec3 rest = alive && isFiniteVec(li - probeFirstTerm) ? li - probeFirstTerm : vec3(0.0);
+    vec3 emission = alive && isFiniteVec(probeEmission) ? probeEmission : vec3(0.0);
+    float light = isFiniteFloat(probeLight.x) ? max(probeLight.x, 0.0) : 0.0;
+    probes.p[3u * pixelIndex] = vec4(hemisphereToSquareEqualArea(wiLocal),
+                                     max(luminance(rest * fr), 0.0), brdfPdf(m, woLocal, wiLocal));
+    probes.p[3u * pixelIndex + 1u] =
+        vec4(max(luminance(emission * fr), 0.0), probeEmissionPdf, probeLight.zw);
+    probes.p[3u * pixelIndex + 2u] = vec4(light, probeLight.y, probeLightBrdfPdf, 0.0);
   }
 #endif
 

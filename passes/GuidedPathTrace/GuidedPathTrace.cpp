@@ -13,8 +13,8 @@ namespace {
 
 // Bytes of one VPL (common/vpl.glsl: three vec4).
 constexpr uint64_t kVplBytes = 48;
-// Bytes of one probe sample (firstBounce "uniform"): u, v, f, the BRDF's pdf.
-constexpr uint64_t kProbeBytes = 16;
+// Bytes of one probe sample (firstBounce "uniform"): three vec4 (GuidedPathTrace.comp).
+constexpr uint64_t kProbeBytes = 48;
 
 class GuidedPathTrace : public RenderPass {
  public:
@@ -58,9 +58,10 @@ class GuidedPathTrace : public RenderPass {
         .bytesPerPixel(kVplBytes);
     // Only the uniform probe writes it (guidegraph bench-ceiling).
     if (params().getString("firstBounce") == "uniform") {
-      r.addOutputBuffer("probe",
-                        "per pixel: the first bounce's square point (u, v), luminance of Li f cos "
-                        "(-1: background) and the BRDF's solid-angle pdf")
+      r.addOutputBuffer(
+           "probe",
+           "per pixel: the first bounce's square point, its radiance beyond and at the "
+           "first segment, light and BRDF pdfs, and the next-event sample (three vec4)")
           .bytesPerPixel(kProbeBytes);
     }
     // Read only when guiding: unguided, the mixture passes feeding them are culled.

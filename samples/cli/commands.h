@@ -63,6 +63,10 @@ std::string scriptPath(const std::string& name);
 
 int benchQuality(const CommonOptions& common, const std::string& specFile,
                  const std::string& outDir);
+// `guidegraph bench-ceiling SPEC.json`: per scene, the variance each guiding model could remove
+// at best (fitted to uniform probe samples) against what the online training reaches.
+int benchCeiling(const CommonOptions& common, const std::string& specFile,
+                 const std::string& outDir);
 
 struct BenchOptions {
   std::string scenes = "cornell-box,sponza,sponza-glossy,shaderball";

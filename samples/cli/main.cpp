@@ -85,6 +85,14 @@ int main(int argc, char** argv) {
   qualityCmd->add_option("spec", qualitySpec, "bench spec JSON (samples/bench/*.json)")->required();
   qualityCmd->add_option("--out", qualityOut, "folder for <name>.md, .csv and .png");
 
+  std::string ceilingSpec, ceilingOut = "docs/results";
+  CLI::App* ceilingCmd = app.add_subcommand(
+      "bench-ceiling", "guiding ceilings: the variance each model could remove vs online training");
+  addCommon(ceilingCmd);
+  ceilingCmd->add_option("spec", ceilingSpec, "ceiling spec JSON (samples/bench/ceiling.json)")
+      ->required();
+  ceilingCmd->add_option("--out", ceilingOut, "folder for ceiling.md and ceiling.csv");
+
   FlickerOptions flicker;
   CLI::App* flickerCmd = app.add_subcommand(
       "bench-flicker", "SVGF: temporal stability, error vs reference and cost per stage");
@@ -139,6 +147,7 @@ int main(int argc, char** argv) {
       return guidegraph::cli::compare(common, compareRef, compareTest, compareMetric, compareMap);
     }
     if (*qualityCmd) return guidegraph::cli::benchQuality(common, qualitySpec, qualityOut);
+    if (*ceilingCmd) return guidegraph::cli::benchCeiling(common, ceilingSpec, ceilingOut);
     if (*flickerCmd) return guidegraph::cli::benchFlicker(common, flicker);
     if (*graphCmd) return guidegraph::cli::graph(common, graphFile, graphSize, dot);
     if (*passesCmd) return guidegraph::cli::passes(common, markdown);
