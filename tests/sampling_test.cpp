@@ -1196,6 +1196,15 @@ struct LobeCase {
   float meanX, meanY, pi, xx, xy, yy;
 };
 
+void setLobe(DirectionConstants& c, const LobeCase& l) {
+  c.lobeMeanWeight[0] = l.meanX;
+  c.lobeMeanWeight[1] = l.meanY;
+  c.lobeMeanWeight[2] = l.pi;
+  c.lobeCovariance[0] = l.xx;
+  c.lobeCovariance[1] = l.xy;
+  c.lobeCovariance[2] = l.yy;
+}
+
 // The mixture sampler against its pdf: the Gaussian alone and mixed, centred, correlated, at
 // the square's edge and corner (grazing lobes, many null samples), degenerate (regularised).
 TEST_F(GuidedMixture, SamplingMatchesTheMixturePdf) {
@@ -1211,12 +1220,7 @@ TEST_F(GuidedMixture, SamplingMatchesTheMixturePdf) {
   diffuse.roughness = 0.6f;
   for (const LobeCase& l : cases) {
     DirectionConstants c = directionConstants(kGuided, diffuse, 30.0);
-    c.lobeMeanWeight[0] = l.meanX;
-    c.lobeMeanWeight[1] = l.meanY;
-    c.lobeMeanWeight[2] = l.pi;
-    c.lobeCovariance[0] = l.xx;
-    c.lobeCovariance[1] = l.xy;
-    c.lobeCovariance[2] = l.yy;
+    setLobe(c, l);
     expectChiSquarePasses(c, std::string("guided mixture, ") + l.name);
   }
 }
@@ -1233,12 +1237,7 @@ TEST_F(GuidedMixture, KLobeSamplingMatchesTheMixturePdf) {
                               LobeCase{"one at an edge", 1.0f, 0.4f, 0.9f, 0.01f, 0.0f, 0.01f}}) {
       for (const Material& m : {diffuse, glossy}) {
         DirectionConstants c = directionConstants(kGuided, m, 35.0);
-        c.lobeMeanWeight[0] = l.meanX;
-        c.lobeMeanWeight[1] = l.meanY;
-        c.lobeMeanWeight[2] = l.pi;
-        c.lobeCovariance[0] = l.xx;
-        c.lobeCovariance[1] = l.xy;
-        c.lobeCovariance[2] = l.yy;
+        setLobe(c, l);
         expectChiSquarePasses(c,
                               std::to_string(lobes) + " lobes, " + l.name +
                                   (m.roughness < 0.5f ? ", glossy" : ", diffuse"),
