@@ -282,13 +282,13 @@ vec2 guidingSecondMomentSlope(float pi, float g[GUIDING_MAX_SAMPLES],
   return slope;
 }
 
-// The state with k and the mean weight of lobe 0, kept in every lobe's layer alike.
+// k (epochs trained), kept in every lobe's layer alike; lobe 0's is read.
 float guidingEpochs(GuidingState lobes[GUIDING_LOBES]) { return lobes[0].extra.z; }
 
 // Seeds K lobes from a first batch (k = 0) with no BRDF competitor: the heaviest sample seeds
 // lobe 0, then each next lobe the sample farthest (weighted) from the seeds so far (a
-// deterministic k-means++); a few EM iterations among the lobes follow. Returns false when the
-// batch has no usable sample.
+// deterministic k-means++); a few EM iterations among the lobes follow. A lobe no sample
+// reaches keeps its seed.
 void guidingSeedLobes(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_MAX_SAMPLES],
                       float ws[GUIDING_MAX_SAMPLES], uint count) {
   vec2 seeds[GUIDING_LOBES];
