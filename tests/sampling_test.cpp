@@ -1453,7 +1453,9 @@ TEST_F(GuidedMixture, StepwiseDegenerateLobesAtCornersAndEdges) {
       EXPECT_NEAR(r.moments[1], 0.5, tolerance) << "rule " << rule;
       double varX = r.moments[2] - r.moments[0] * r.moments[0];
       EXPECT_GE(varX, -1e-5) << "rule " << rule;
-      if (rule >= 2) EXPECT_GT(varX, 5e-4) << "the prior keeps the lobe from collapsing";
+      if (rule >= 2) {
+        EXPECT_GT(varX, 5e-4) << "the prior keeps the lobe from collapsing";
+      }
     }
   }
 }
