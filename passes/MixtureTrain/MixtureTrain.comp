@@ -164,7 +164,6 @@ void main() {
   }
   if (pc.stepwise != 0u) {
     GuidingTraining training;
-    training.kMax = pc.kMax;
     training.stepExponent = pc.stepExponent;
     training.priorStrength = pc.priorStrength;
     training.priorVariance = pc.priorVariance;

@@ -106,11 +106,12 @@ void main() {
     // The texel's lobes move whole and in order (never blended with another texel's set). A
     // lobe whose mean falls below the new hemisphere restarts wide at the centre with the
     // smallest weight; when every lobe does, the history restarts.
+    // Identical normals give identical frames: skip the round trip and its rounding.
+    bool sameFrame = pc.transformStatistics == 0u || oldNormal == normal;
+    mat3 fromFrame = hemisphereFrame(oldNormal), toFrame = hemisphereFrame(normal);
     uint keptLobes = 0u;
     for (int j = 0; j < GUIDING_LOBES; ++j) {
-      // Identical normals give identical frames: skip the round trip and its rounding.
-      bool kept = pc.transformStatistics == 0u || oldNormal == normal ||
-                  guidingChangeFrame(old[j], oldNormal, normal);
+      bool kept = sameFrame || guidingChangeFrame(old[j], fromFrame, toFrame);
       if (kept) {
         ++keptLobes;
       } else {

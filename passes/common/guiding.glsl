@@ -171,15 +171,20 @@ uint guidingSampleCount(float k, float kMax) {
 // batch before blending (1 is the paper's single step). Samples with non-finite or
 // non-positive weights are ignored; weights are scaled by their maximum, so 1e-30 and 1e30
 // train alike; a batch with no usable weight leaves the state unchanged.
+// A training sample both rules can use: a finite positive weight at a point of the square
+// with a finite BRDF density.
+bool guidingSampleUsable(vec2 x, float w, float brdfPdf) {
+  return isFiniteFloat(w) && w > 0.0 && all(greaterThanEqual(x, vec2(0.0))) &&
+         all(lessThanEqual(x, vec2(1.0))) && isFiniteFloat(brdfPdf);
+}
+
 GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
                            float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
                            uint count, float kMax, uint iterations) {
   count = min(count, GUIDING_MAX_SAMPLES);
   float maxWeight = 0.0;
   for (uint i = 0u; i < count; ++i) {
-    bool usable = isFiniteFloat(w[i]) && w[i] > 0.0 && all(greaterThanEqual(x[i], vec2(0.0))) &&
-                  all(lessThanEqual(x[i], vec2(1.0))) && isFiniteFloat(brdfPdfs[i]);
-    w[i] = usable ? w[i] : 0.0;
+    w[i] = guidingSampleUsable(x[i], w[i], brdfPdfs[i]) ? w[i] : 0.0;
     maxWeight = max(maxWeight, w[i]);
   }
   if (!(maxWeight > 0.0)) return state;
@@ -252,7 +257,6 @@ GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
 //   raise the mean and so the cap within a few frames (training only: the estimate is
 //   unbiased whatever the density).
 struct GuidingTraining {
-  float kMax;           // epochs after which N stops changing
   float stepExponent;   // eta_k = (k + 1)^-stepExponent
   float priorStrength;  // 0: no prior
   float priorVariance;  // the prior lobe's variance per axis (square units)
@@ -364,9 +368,8 @@ void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_
   float scale = 0.0, measured = 0.0;
   for (uint i = 0u; i < count; ++i) {
     measured += sourcePdfs[i] >= 0.0 ? 1.0 : 0.0;
-    bool usable = isFiniteFloat(w[i]) && w[i] > 0.0 && all(greaterThanEqual(x[i], vec2(0.0))) &&
-                  all(lessThanEqual(x[i], vec2(1.0))) && isFiniteFloat(brdfPdfs[i]) &&
-                  brdfPdfs[i] >= 0.0 && isFiniteFloat(sourcePdfs[i]) && sourcePdfs[i] > 0.0;
+    bool usable = guidingSampleUsable(x[i], w[i], brdfPdfs[i]) && brdfPdfs[i] >= 0.0 &&
+                  isFiniteFloat(sourcePdfs[i]) && sourcePdfs[i] > 0.0;
     w[i] = usable ? w[i] : 0.0;
     scale = max(scale, w[i]);
   }
@@ -571,9 +574,7 @@ GuidingState stateFromLobe(vec2 mean, vec3 covariance, vec4 extra) {
 // the concentric map has kinks on the square's diagonals, and sigma points a lobe's size
 // apart average over them. Returns false (and the state unchanged) when the mean points below
 // the new hemisphere or the result is not finite; the caller then starts a new history.
-bool guidingChangeFrame(inout GuidingState s, vec3 oldNormal, vec3 newNormal) {
-  mat3 fromFrame = hemisphereFrame(oldNormal);
-  mat3 toFrame = hemisphereFrame(newNormal);
+bool guidingChangeFrame(inout GuidingState s, mat3 fromFrame, mat3 toFrame) {
   vec2 mean = clamp(s.moments.xy, 0.0, 1.0);
   vec2 newMean;
   if (!squareToOtherFrame(mean, fromFrame, toFrame, newMean)) return false;
@@ -600,6 +601,10 @@ bool guidingChangeFrame(inout GuidingState s, vec3 oldNormal, vec3 newNormal) {
   if (!guidingStateFinite(next)) return false;
   s = next;
   return true;
+}
+
+bool guidingChangeFrame(inout GuidingState s, vec3 oldNormal, vec3 newNormal) {
+  return guidingChangeFrame(s, hemisphereFrame(oldNormal), hemisphereFrame(newNormal));
 }
 
 // ---- Training samples from VPLs (MixtureTrain) ---------------------------------------------

@@ -18,7 +18,6 @@ layout(push_constant) uniform Constants { uint threads; uint frames; uint mode; 
 
 GuidingTraining trainingOf(uint rule) {
   GuidingTraining t;
-  t.kMax = 10.0;
   t.stepExponent = 0.7;
   t.priorStrength = rule >= 2u ? 0.1 : 0.0;
   t.priorVariance = 0.01;
