@@ -136,23 +136,6 @@ TEST_F(GraphErrors, BufferIntoTexture) {
               HasSubstr("edges[0]: 'a.data' is a buffer but 'b.a' expects a texture"));
 }
 
-TEST_F(GraphErrors, HistoryOfABufferIsRejected) {
-  registry.addFactory("BufferSink", "", {}, [] {
-    struct BufferSink : RenderPass {
-      void reflect(Reflection& r) const override {
-        r.addInputBuffer("data", "");
-        r.addOutput("out", "").format(Format::RGBA32F);
-      }
-      void execute(ExecuteContext&) override {}
-    };
-    return std::make_unique<BufferSink>();
-  });
-  EXPECT_THAT(
-      compileError(R"({"passes": {"a": {"type": "BufferSource"}, "s": {"type": "BufferSink"}},
-      "history": [["a.data", "s.data"]], "outputs": ["s.out"]})"),
-      HasSubstr("history[0]: history edges carry textures; 'a.data' is a buffer"));
-}
-
 TEST_F(GraphErrors, RequiredInputUnconnected) {
   EXPECT_THAT(compileError(R"({"passes": {"b": {"type": "Add"}}, "outputs": ["b.out"]})"),
               HasSubstr("test.json: passes.b: required input 'a' is not connected"));

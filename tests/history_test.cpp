@@ -77,5 +77,24 @@ TEST_F(History, HistoryProducerIsKeptAliveAndReadsClearedFirstFrame) {
   EXPECT_FLOAT_EQ(valueAt(device, graph->texture("b.out")), 6.0f);  // 3 + last frame's 3
 }
 
+// Buffers read through a history edge are double-buffered too, and start as zeros.
+TEST_F(History, BufferHistoryCountsFramesAndResets) {
+  auto graph = makeGraph(R"({"passes": {"c": {"type": "BufferCounter"}},
+      "history": [["c.count", "c.previous"]], "outputs": ["c.count"]})",
+                         4, 4);
+  auto countAt = [&](size_t word) {
+    Buffer& b = graph->buffer("c.count");
+    return readBuffer<uint32_t>(device, b)[word];
+  };
+  for (uint32_t frame = 1; frame <= 3; ++frame) {
+    graph->execute();
+    EXPECT_EQ(countAt(0), frame);
+    EXPECT_EQ(countAt(99), frame);
+  }
+  graph->reset();
+  graph->execute();
+  EXPECT_EQ(countAt(7), 1u);
+}
+
 }  // namespace
 }  // namespace guidegraph::test

@@ -97,6 +97,28 @@ class BufferSource : public RenderPass {
   void execute(ExecuteContext&) override {}
 };
 
+// A buffer history: each word is last frame's plus one.
+class BufferCounter : public RenderPass {
+ public:
+  static constexpr uint32_t kWords = 100;
+  static ParamSchema schema() { return {}; }
+  void reflect(Reflection& r) const override {
+    r.addInputBuffer("previous", "last frame's counts").bytes(kWords * 4);
+    r.addOutputBuffer("count", "previous + 1 per word").bytes(kWords * 4);
+  }
+  void compile(CompileContext& ctx) override {
+    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
+                                                "testpasses/IncrementBuffer.comp");
+  }
+  void execute(ExecuteContext& ctx) override {
+    program_->setConstants(kWords);
+    program_->set("previous", ctx.buffer("previous"));
+    program_->set("count", ctx.buffer("count"));
+    program_->dispatch(ctx.cmd, kWords);
+  }
+  std::unique_ptr<ComputeProgram> program_;
+};
+
 }  // namespace
 
 void registerTestPasses(PassRegistry& registry) {
@@ -105,6 +127,7 @@ void registerTestPasses(PassRegistry& registry) {
   registry.add<Counter>("Counter", "test: history counter");
   registry.add<Sink>("Sink", "test: needs rgba16f input");
   registry.add<BufferSource>("BufferSource", "test: a buffer output");
+  registry.add<BufferCounter>("BufferCounter", "test: history counter in a buffer");
 }
 
 }  // namespace guidegraph::test

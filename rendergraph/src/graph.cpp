@@ -41,8 +41,9 @@ struct Resource {
   // Textures: one, or two for history (written [frame % 2], read as previous [1 - that]).
   std::vector<PhysicalTexture> textures;
   int aliasSlot = -1;
-  Buffer buffer;
-  VkDeviceMemory bufferMemory = VK_NULL_HANDLE;
+  // Buffers: one, or two for history (written [frame % 2], read as previous [1 - that]).
+  Buffer buffers[2];
+  VkDeviceMemory bufferMemory[2] = {VK_NULL_HANDLE, VK_NULL_HANDLE};
   uint32_t width = 0, height = 0;
   // >= 0: backed by the host's resource bound to GraphDesc::imports[importIndex] (read by
   // passes, or written by the producer's port); the graph neither allocates nor destroys it.
@@ -130,6 +131,13 @@ struct Graph::Impl {
   Texture& previous(Resource& r, uint64_t frame) {
     return r.textures[r.importIndex >= 0 ? 1 : (frame + 1) % 2].texture;
   }
+  // Buffer history is never an import's (validateEdges refuses it).
+  Buffer& currentBuffer(Resource& r, uint64_t frame) {
+    return r.buffers[r.history ? frame % 2 : 0];
+  }
+  Buffer& previousBuffer(Resource& r, uint64_t frame) {
+    return r.buffers[r.history ? (frame + 1) % 2 : 0];
+  }
 };
 
 Graph::Impl::~Impl() {
@@ -143,8 +151,11 @@ Graph::Impl::~Impl() {
       if (t.texture.image) vkDestroyImage(dev, t.texture.image, nullptr);
       if (t.ownMemory) vkFreeMemory(dev, t.ownMemory, nullptr);
     }
-    if (r.buffer.buffer && r.importIndex < 0) vkDestroyBuffer(dev, r.buffer.buffer, nullptr);
-    if (r.bufferMemory) vkFreeMemory(dev, r.bufferMemory, nullptr);
+    for (int c = 0; c < 2; ++c) {
+      if (r.buffers[c].buffer && r.importIndex < 0)
+        vkDestroyBuffer(dev, r.buffers[c].buffer, nullptr);
+      if (r.bufferMemory[c]) vkFreeMemory(dev, r.bufferMemory[c], nullptr);
+    }
   }
   for (Slot& s : slots) {
     if (s.memory) vkFreeMemory(dev, s.memory, nullptr);
@@ -320,8 +331,8 @@ void Graph::Impl::validateEdges(const GraphDesc& desc) {
                        "' expects " + std::to_string(in.bytesPerPixel) + " + " +
                        std::to_string(in.fixedBytes));
     }
-    if (history && out.kind == ResourceKind::Buffer) {
-      fail(e.path, "history edges carry textures; '" + a + "' is a buffer");
+    if (history && fromImport && out.kind == ResourceKind::Buffer) {
+      fail(e.path, "a history edge from an import carries a texture; '" + a + "' is a buffer");
     }
     auto [it, inserted] = fedBy.emplace(b, e.path);
     if (!inserted)
@@ -577,24 +588,27 @@ void Graph::Impl::allocate() {
   VkDevice dev = device.handle();
   for (Resource& r : resources) {
     if (r.desc.kind == ResourceKind::Buffer && r.importIndex >= 0) {
-      r.buffer.name = r.key;  // the host's, bound at each recorded frame
+      r.buffers[0].name = r.key;  // the host's, bound at each recorded frame
       continue;
     }
     if (r.desc.kind == ResourceKind::Buffer) {
       uint64_t bytes = r.desc.bytesPerPixel * options.width * options.height + r.desc.fixedBytes;
-      r.buffer.name = r.key;
-      r.buffer.size = std::max<uint64_t>(bytes, 16);
-      VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
-      info.size = r.buffer.size;
-      info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
-                   VK_BUFFER_USAGE_TRANSFER_DST_BIT;
-      vkCheck(vkCreateBuffer(dev, &info, nullptr, &r.buffer.buffer), "vkCreateBuffer");
-      VkMemoryRequirements req;
-      vkGetBufferMemoryRequirements(dev, r.buffer.buffer, &req);
-      r.bufferMemory = device.allocate(req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-      vkBindBufferMemory(dev, r.buffer.buffer, r.bufferMemory, 0);
-      memory.bytesWithoutAliasing += req.size;
-      memory.bytesWithAliasing += req.size;
+      for (int c = 0; c < (r.history ? 2 : 1); ++c) {
+        Buffer& b = r.buffers[c];
+        b.name = r.key + (r.history ? (c ? "#1" : "#0") : "");
+        b.size = std::max<uint64_t>(bytes, 16);
+        VkBufferCreateInfo info{VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO};
+        info.size = b.size;
+        info.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_SRC_BIT |
+                     VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+        vkCheck(vkCreateBuffer(dev, &info, nullptr, &b.buffer), "vkCreateBuffer");
+        VkMemoryRequirements req;
+        vkGetBufferMemoryRequirements(dev, b.buffer, &req);
+        r.bufferMemory[c] = device.allocate(req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+        vkBindBufferMemory(dev, b.buffer, r.bufferMemory[c], 0);
+        memory.bytesWithoutAliasing += req.size;
+        memory.bytesWithAliasing += req.size;
+      }
       continue;
     }
     if (r.importIndex >= 0) {
@@ -860,9 +874,9 @@ void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame) {
       t.usage = state.texture.usage;
       t.state = state.texture.entry;
     } else {
-      r.buffer.buffer = state.buffer.buffer;
-      r.buffer.size = state.buffer.size;
-      r.buffer.state = state.buffer.entry;
+      r.buffers[0].buffer = state.buffer.buffer;
+      r.buffers[0].size = state.buffer.size;
+      r.buffers[0].state = state.buffer.entry;
     }
   }
   g.device.beginFrame();
@@ -903,6 +917,12 @@ void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame) {
     // History starts cleared: a pass reading it sees zeros and is told it is invalid.
     for (Resource& r : g.resources) {
       if (!r.history) continue;
+      if (r.desc.kind == ResourceKind::Buffer) {
+        Buffer& prev = g.previousBuffer(r, frame);
+        transitionBuffer(cmd, prev, transferDestination());
+        vkCmdFillBuffer(cmd, prev.buffer, 0, VK_WHOLE_SIZE, 0u);
+        continue;
+      }
       Texture& prev = g.previous(r, frame);
       transitionTexture(cmd, prev, transferDestination(), true);
       VkClearColorValue zero{};
@@ -937,7 +957,7 @@ void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame) {
         r = &g.resources[g.resourceByKey.at(n.desc.name + "." + p.name)];
       }
       if (r->desc.kind == ResourceKind::Buffer) {
-        b.buffer = &r->buffer;
+        b.buffer = previousFrame ? &g.previousBuffer(*r, frame) : &g.currentBuffer(*r, frame);
       } else {
         b.texture = previousFrame ? &g.previous(*r, frame) : &g.current(*r, frame);
         // Attachments must be in their layout before the pass begins rendering; compute
@@ -977,7 +997,7 @@ void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame) {
     if (state.resource < 0) continue;
     Resource& r = g.resources[size_t(state.resource)];
     if (r.desc.kind == ResourceKind::Buffer) {
-      exitBarrier(cmd, nullptr, &r.buffer, state.buffer.exit);
+      exitBarrier(cmd, nullptr, &r.buffers[0], state.buffer.exit);
       continue;
     }
     Texture& host = r.textures[0].texture;
@@ -1246,8 +1266,9 @@ Buffer& Graph::buffer(const std::string& passDotPort) {
       impl_->resources[it->second].desc.kind != ResourceKind::Buffer) {
     throw Error("graph has no buffer '" + passDotPort + "'");
   }
-  // Buffers are never double-buffered: this is the one the last frame wrote.
-  return impl_->resources[it->second].buffer;
+  // The one the last frame wrote.
+  Impl& g = *impl_;
+  return g.currentBuffer(g.resources[it->second], frame_ == 0 ? 0 : frame_ - 1);
 }
 
 RenderPass& Graph::pass(const std::string& name) {

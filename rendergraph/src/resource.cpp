@@ -223,6 +223,19 @@ void HostBuffer::readBytes(void* data, size_t bytes) const {
   std::memcpy(data, mapped_, bytes);
 }
 
+std::vector<uint8_t> readBufferBytes(Device& device, Buffer& buffer) {
+  HostBuffer staging(device, buffer.size, "staging");
+  device.submitAndWait([&](VkCommandBuffer cmd) {
+    transitionBuffer(cmd, buffer, transferSource());
+    VkBufferCopy region{0, 0, buffer.size};
+    vkCmdCopyBuffer(cmd, buffer.buffer, staging.buffer().buffer, 1, &region);
+    transitionBuffer(
+        cmd, staging.buffer(),
+        {VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_HOST_BIT, VK_ACCESS_2_HOST_READ_BIT});
+  });
+  return staging.read<uint8_t>(size_t(buffer.size));
+}
+
 std::vector<float> readTexture(Device& device, Texture& texture) {
   HostBuffer staging(device, texture.sizeBytes(), "staging");
   ResourceState before = texture.state;

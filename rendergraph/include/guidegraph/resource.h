@@ -106,5 +106,14 @@ ResourceState transferDestination();
 std::vector<float> readTexture(Device& device, Texture& texture);
 // Fills the texture from floats laid out as readTexture returns them.
 void writeTexture(Device& device, Texture& texture, const std::vector<float>& texels);
+// Copies a whole device buffer to host memory (as many whole T as it holds).
+std::vector<uint8_t> readBufferBytes(Device& device, Buffer& buffer);
+template <typename T>
+std::vector<T> readBuffer(Device& device, Buffer& buffer) {
+  std::vector<uint8_t> bytes = readBufferBytes(device, buffer);
+  std::vector<T> values(bytes.size() / sizeof(T));
+  std::memcpy(values.data(), bytes.data(), values.size() * sizeof(T));
+  return values;
+}
 
 }  // namespace guidegraph
