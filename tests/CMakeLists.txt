@@ -17,6 +17,7 @@ add_executable(guidegraph_tests
   harness.cpp
   sampling_test.cpp
   guiding_test.cpp
+  world_guide_test.cpp
   error_measure_test.cpp
   flip_reference_test.cpp
   svgf_test.cpp

@@ -265,20 +265,23 @@ TEST_F(GuidedGraph, UnguidedTwinCullsTheMixturePasses) {
 // its first frame is the unguided frame, bit for bit (same seed, same random numbers).
 TEST_F(GuidedGraph, FirstFrameEqualsTheUnguidedFrame) {
   GpuScene scene(device, providedScene("cornell-box"));
-  auto pt = build(scene, shippedGraph("pt", {}), 24, 24);
-  auto pg = build(scene, shippedGraph("pg", {}), 24, 24);
-  pt->execute();
-  pg->execute();
-  std::vector<float> a = readTexture(device, pt->texture("trace.color"));
-  std::vector<float> b = readTexture(device, pg->texture("trace.color"));
-  EXPECT_EQ(a, b);
-  // And once trained, it differs (the lobe is in use).
-  for (int f = 0; f < 4; ++f) {
-    pg->execute();
+  for (const char* guided : {"pg", "pg_world"}) {
+    SCOPED_TRACE(guided);
+    auto pt = build(scene, shippedGraph("pt", {}), 24, 24);
+    auto pg = build(scene, shippedGraph(guided, {}), 24, 24);
     pt->execute();
+    pg->execute();
+    std::vector<float> a = readTexture(device, pt->texture("trace.color"));
+    std::vector<float> b = readTexture(device, pg->texture("trace.color"));
+    EXPECT_EQ(a, b);
+    // And once trained, it differs (the lobe is in use).
+    for (int f = 0; f < 4; ++f) {
+      pg->execute();
+      pt->execute();
+    }
+    EXPECT_NE(readTexture(device, pt->texture("trace.color")),
+              readTexture(device, pg->texture("trace.color")));
   }
-  EXPECT_NE(readTexture(device, pt->texture("trace.color")),
-            readTexture(device, pg->texture("trace.color")));
 }
 
 // A static camera keeps every pixel's history: after 12 frames k has counted every frame (the
@@ -353,24 +356,40 @@ TEST_F(GuidedGraph, UnbiasedOnEveryProvidedScene) {
     const char* scene;
     int lobes;
     bool paperRule;
+    const char* graph = "pg";
+    int worldCapacity = 0;  // pg_world: 0 keeps the graph's
   };
-  const Case cases[] = {{"cornell-box", 1, false},      {"sponza", 1, false},
-                        {"sponza-glossy", 1, false},    {"shaderball", 1, false},
-                        {"ajar-door", 1, false},        {"cornell-indirect", 1, false},
-                        {"glossy-floor", 1, false},     {"ajar-door", 2, false},
-                        {"cornell-indirect", 4, false}, {"glossy-floor", 1, true}};
+  const Case cases[] = {{"cornell-box", 1, false},
+                        {"sponza", 1, false},
+                        {"sponza-glossy", 1, false},
+                        {"shaderball", 1, false},
+                        {"ajar-door", 1, false},
+                        {"cornell-indirect", 1, false},
+                        {"glossy-floor", 1, false},
+                        {"ajar-door", 2, false},
+                        {"cornell-indirect", 4, false},
+                        {"glossy-floor", 1, true},
+                        // The world-space guide at the later vertices, and with a grid so
+                        // small (64 cells) that keys collide and overflow all the time.
+                        {"ajar-door", 1, false, "pg_world"},
+                        {"cornell-indirect", 1, false, "pg_world"},
+                        {"glossy-floor", 1, false, "pg_world"},
+                        {"sponza", 1, false, "pg_world"},
+                        {"cornell-box", 1, false, "pg_world", 64}};
   for (const Case& c : cases) {
     std::string name = c.scene;
-    SCOPED_TRACE(name + ", " + std::to_string(c.lobes) + " lobe(s)" +
-                 (c.paperRule ? ", the paper's rule" : ""));
+    SCOPED_TRACE(name + ", " + c.graph + ", " + std::to_string(c.lobes) + " lobe(s)" +
+                 (c.paperRule ? ", the paper's rule" : "") +
+                 (c.worldCapacity ? ", " + std::to_string(c.worldCapacity) + " cells" : ""));
     GpuScene scene(device, providedScene(name));
     auto guidedParams = withLobes(c.lobes);
     if (c.paperRule) guidedParams.push_back({"train", "rule", "paper"});
+    if (c.worldCapacity) guidedParams.push_back({"world", "capacity", c.worldCapacity});
     std::vector<std::vector<double>> perFrame[2];
     for (int guided = 0; guided < 2; ++guided) {
       auto graph =
-          build(scene, guided ? shippedGraph("pg", {}, guidedParams) : shippedGraph("pt", {}), kW,
-                kH, 7 + guided);
+          build(scene, guided ? shippedGraph(c.graph, {}, guidedParams) : shippedGraph("pt", {}),
+                kW, kH, 7 + guided);
       for (uint32_t f = 0; f < kFrames; ++f) {
         graph->execute();
         std::vector<float> c = readTexture(device, graph->texture("trace.color"));
@@ -436,16 +455,23 @@ TEST_F(GuidedGraph, TrainedGuidingIsNoNoisier) {
 }
 
 // 10,000 frames on a small image with the camera moving back and forth (reprojection,
-// rejection and re-training all the time), with one lobe and with two: Accumulate sums every
-// frame's colour (and, with one lobe, Γ), and a single NaN or Inf in any frame would stay in
-// the sum; Γ itself is read back every 10th frame: finite, the lobes' pi in total within
-// [0.02, 0.95], k and the mean weight in range.
+// rejection and re-training all the time), with one lobe, with two, and with the world-space
+// guide: Accumulate sums every frame's colour (and, with one lobe, Γ), and a single NaN or Inf
+// in any frame would stay in the sum; Γ itself is read back every 10th frame: finite, the
+// lobes' pi in total within [0.02, 0.95], k and the mean weight in range; so are the world
+// guide's cells, read every 100th frame.
 TEST_F(GuidedGraph, StaysFiniteAndInRangeOver10000Frames) {
   auto scene = providedScene("cornell-box");
   GpuScene gpu(device, scene);
-  for (int lobes : {1, 2}) {
-    SCOPED_TRACE(std::to_string(lobes) + " lobe(s)");
-    std::ifstream in(sourceDir() / "graphs/pg.json");
+  struct Variant {
+    const char* graph;
+    int lobes;
+  };
+  for (Variant v : {Variant{"pg", 1}, Variant{"pg", 2}, Variant{"pg_world", 1}}) {
+    int lobes = v.lobes;
+    bool world = std::string(v.graph) == "pg_world";
+    SCOPED_TRACE(std::string(v.graph) + ", " + std::to_string(lobes) + " lobe(s)");
+    std::ifstream in(sourceDir() / "graphs" / (std::string(v.graph) + ".json"));
     Json j = Json::parse(in);
     j["passes"]["sumColor"] = {{"type", "Accumulate"}};
     j["edges"].push_back({"trace.color", "sumColor.input"});
@@ -459,8 +485,10 @@ TEST_F(GuidedGraph, StaysFiniteAndInRangeOver10000Frames) {
     }
     for (const std::string& o : sums) j["outputs"].push_back(o);
     for (const char* o : {"train.mixtureState", "train.mixtureMoments"}) j["outputs"].push_back(o);
+    if (world) j["outputs"].push_back("world.cells");
     GraphDesc desc = GraphDesc::parse(j.dump(), "pg-sums.json");
     for (const auto& [pass, param, value] : withLobes(lobes)) desc.setParam(pass, param, value);
+    if (world) desc.setParam("world", "capacity", 1024);
     auto graph = build(gpu, desc, 8, 8);
     Camera base = scene->camera;
     for (uint32_t f = 0; f < 10000; ++f) {
@@ -469,6 +497,16 @@ TEST_F(GuidedGraph, StaysFiniteAndInRangeOver10000Frames) {
       c.position += glm::vec3(0.3f * std::sin(6.2831853f * t), 0.0f, 0.0f);
       graph->setCamera(c);
       graph->execute();
+      if (world && (f + 1) % 100 == 0) {
+        // Cells: 64-byte header, then 48 bytes each (key, age, count, 0; moments; extra).
+        std::vector<float> cells = readBuffer<float>(device, graph->buffer("world.cells"));
+        for (size_t i = 16; i + 12 <= cells.size(); i += 12) {
+          for (size_t k = 4; k < 12; ++k) ASSERT_TRUE(std::isfinite(cells[i + k])) << "frame " << f;
+          ASSERT_GE(cells[i + 9], 0.02f * 0.999f) << "frame " << f;
+          ASSERT_LE(cells[i + 9], 0.95f * 1.001f) << "frame " << f;
+          ASSERT_GE(cells[i + 11], 0.0f) << "frame " << f;
+        }
+      }
       if ((f + 1) % 10 != 0) continue;
       std::vector<float> state = readTexture(device, graph->texture("train.mixtureState"));
       std::vector<float> moments = readTexture(device, graph->texture("train.mixtureMoments"));

@@ -7,6 +7,9 @@
 #include "common/random.glsl"
 #include "common/scene_lights.glsl"
 #include "common/vpl.glsl"
+#ifdef WORLD_GUIDING
+#include "common/world_guide.glsl"
+#endif
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -44,6 +47,17 @@ vec4 probeLight = vec4(0.0, 0.0, 0.5, 0.5);
 float probeLightBrdfPdf = 0.0;
 #endif
 
+#ifdef WORLD_GUIDING
+// The world-space guide: last frame's cells (WorldGuide's, through a history edge), sampled at
+// every vertex after the first hit; and this frame's samples for it, WORLD_SAMPLES_PER_PIXEL
+// per pixel (the first hit's and the next vertices' directions with what came back).
+layout(binding = 15, std430) readonly buffer WorldCells {
+  WorldGuideHeader header;
+  WorldCell cells[];
+} worldCells;
+layout(binding = 16, std430) writeonly buffer WorldSamples { WorldSample s[]; } worldSamples;
+#endif
+
 layout(push_constant) uniform Constants {
   uint maxBounces;      // surface interactions after the first hit
   uint rouletteDepth;   // bounces before Russian roulette may end a path
@@ -75,11 +89,13 @@ const uint STRATEGY_UNIFORM = 2u;
 struct Strategy {
   uint kind;
   GuidingLobe lobes[GUIDING_LOBES];  // STRATEGY_GUIDED only
+  mat3 lobeFromLocal;  // the lobes' hemisphere frame from the shading frame (world cells')
 };
 
 Strategy brdfStrategy() {
   Strategy s;
   s.kind = STRATEGY_BRDF;
+  s.lobeFromLocal = mat3(1.0);
   for (int j = 0; j < GUIDING_LOBES; ++j) {
     s.lobes[j].mean = vec2(0.5);
     s.lobes[j].covariance = vec3(1.0, 0.0, 1.0);
@@ -91,7 +107,9 @@ Strategy brdfStrategy() {
 // The density with which the strategy samples a direction (what MIS weighs against).
 float scatterPdf(Strategy st, BrdfParams m, vec3 woLocal, vec3 wiLocal) {
   if (st.kind == STRATEGY_UNIFORM) return wiLocal.z > 0.0 ? INV_TWO_PI : 0.0;
-  if (st.kind == STRATEGY_GUIDED) return guidedMixturePdf(st.lobes, m, woLocal, wiLocal);
+  if (st.kind == STRATEGY_GUIDED) {
+    return guidedMixturePdf(st.lobes, m, woLocal, wiLocal, st.lobeFromLocal);
+  }
   return brdfPdf(m, woLocal, wiLocal);
 }
 
@@ -125,6 +143,77 @@ void directLight(Surface s, BrdfParams m, Strategy strategy, vec3 woLocal, vec3 
   specular = fs * scale;
 }
 
+// Samples one scattering direction from the strategy: the mixture's, or the BRDF's own.
+// Returns false for a null sample; `weight` is f cos / pdf.
+bool sampleScatter(Strategy st, BrdfParams m, vec3 woLocal, vec3 u, out vec3 wiLocal,
+                   out float pdf, out vec3 weight, out bool guided) {
+  guided = false;
+  if (st.kind != STRATEGY_GUIDED) return brdfSample(m, woLocal, u, wiLocal, pdf, weight);
+  weight = vec3(0.0);
+  if (!sampleGuidedMixture(st.lobes, m, woLocal, u, st.lobeFromLocal, wiLocal, pdf, guided))
+    return false;
+  weight = brdfEvalCos(m, woLocal, wiLocal) / pdf;
+  return true;
+}
+
+#ifdef WORLD_GUIDING
+// The world cell's strategy at a vertex after the first hit, or the BRDF's where no trained
+// cell holds it (or the material is too smooth for a square Gaussian to describe).
+Strategy worldStrategy(Surface s, BrdfParams m, vec3 t, vec3 b) {
+  Strategy st = brdfStrategy();
+  WorldGuideHeader h = worldCells.header;
+  if (!worldGuideValid(h) || m.roughness < pc.guidingMinRoughness) return st;
+  uint side = h.info.y;
+  uint bin = worldNormalBin(s.geometricNormal, side);
+  uvec2 key = worldCellKey(s.position, bin, h);
+  for (uint k = 0u; k < h.info.z; ++k) {
+    uint at = (key.y + k) % h.info.x;
+    if (worldCells.cells[at].keyAge.x != key.x) continue;
+    GuidingState state = GuidingState(worldCells.cells[at].moments, worldCells.cells[at].extra);
+    if (!guidingStateFinite(state) || state.extra.z < 1.0) return st;
+    GuidingLobe lobe = lobeOf(state);
+    if (!(lobe.weight > 0.0 && lobe.weight <= 1.0)) return st;
+    st.kind = STRATEGY_GUIDED;
+    st.lobes = guidingSingleLobe(lobe);
+    st.lobeFromLocal = transpose(worldCellFrame(bin, side)) * mat3(t, b, s.shadingNormal);
+    return st;
+  }
+  return st;
+}
+
+// A path vertex's sample for the world guide, completed when the path ends: what came back
+// along the direction is the radiance gathered since, over the throughput before it.
+struct PendingWorldSample {
+  WorldSample record;
+  vec3 gatheredBefore;  // li when the direction was sampled
+  vec3 scale;           // turns what li gathered since into f cos Li / pdf at the vertex
+};
+
+PendingWorldSample pendingWorldSample(vec3 position, vec3 normal, vec3 direction,
+                                      float brdfPdfValue, float pdf, vec3 li, vec3 scale) {
+  PendingWorldSample p;
+  p.record.positionNormal = vec4(position, packDirection(normal));
+  p.record.directionWeight = vec4(packDirection(direction), 0.0, brdfPdfValue, pdf);
+  p.gatheredBefore = li;
+  p.scale = scale;
+  return p;
+}
+
+// 1 / beta per channel (0 where a channel carries nothing).
+vec3 inverseThroughput(vec3 beta) {
+  return vec3(beta.r > 0.0 ? 1.0 / beta.r : 0.0, beta.g > 0.0 ? 1.0 / beta.g : 0.0,
+              beta.b > 0.0 ? 1.0 / beta.b : 0.0);
+}
+
+WorldSample completedWorldSample(PendingWorldSample p, vec3 li) {
+  float w = luminance(max(li - p.gatheredBefore, vec3(0.0)) * p.scale);
+  WorldSample s = p.record;
+  s.directionWeight.y = isFiniteFloat(w) ? w : 0.0;
+  if (!isFiniteFloat(w)) s.directionWeight.w = 0.0;
+  return s;
+}
+#endif
+
 vec3 clampContribution(vec3 c) {
   if (!isFiniteVec(c)) return vec3(0.0);
   if (pc.clampRadiance > 0.0) {
@@ -145,6 +234,13 @@ void main() {
   vpl.positionPdf = vec4(0.0);
   vpl.radianceFlags = vec4(0.0);
   vpl.normalPdf = vec4(0.0);
+#ifdef WORLD_GUIDING
+  // Vertices whose sample is still travelling; the rest of the pixel's slots stay empty.
+  PendingWorldSample pending[WORLD_SAMPLES_PER_PIXEL];
+  uint pendingCount = 0u;
+  for (uint i = 0u; i < WORLD_SAMPLES_PER_PIXEL; ++i)
+    worldSamples.s[WORLD_SAMPLES_PER_PIXEL * pixelIndex + i] = WorldSample(vec4(0.0), vec4(0.0));
+#endif
 
   vec4 position = imageLoad(posW, pixel);
   if (position.w == 0.0) {
@@ -235,13 +331,11 @@ void main() {
   pdf = INV_TWO_PI;
   sampled = wiLocal.z > 0.0;
 #else
-  if (strategy.kind == STRATEGY_GUIDED) {
-    bool guided;
-    sampled = sampleGuidedMixture(strategy.lobes, m, woLocal, u3, wiLocal, pdf, guided);
-    brdfSampled = !guided;
-  } else {
+  {
     vec3 weight;
-    sampled = brdfSample(m, woLocal, u3, wiLocal, pdf, weight);
+    bool guided;
+    sampled = sampleScatter(strategy, m, woLocal, u3, wiLocal, pdf, weight, guided);
+    brdfSampled = !guided;
   }
 #endif
   vec3 firstDiffuseWeight = vec3(0.0), firstSpecularWeight = vec3(0.0);
@@ -267,6 +361,11 @@ void main() {
   float probeEmissionPdf = 0.0;
 #endif
   if (alive) {
+#ifdef WORLD_GUIDING
+    pending[pendingCount++] = pendingWorldSample(
+        s.position, s.geometricNormal, direction, brdfPdf(m, woLocal, wiLocal), pdf, vec3(0.0),
+        firstDiffuseWeight + firstSpecularWeight);
+#endif
     vpl.positionPdf.w = strategy.kind != STRATEGY_BRDF ? brdfPdf(m, woLocal, wiLocal) : pdf;
     vpl.normalPdf.w = pdf;
     uint flags = VPL_VALID | (brdfSampled ? VPL_BRDF_SAMPLED : 0u);
@@ -324,8 +423,12 @@ void main() {
       orthonormalBasis(hs.shadingNormal, ht, hb);
       vec3 hwo = normalize(vec3(toLocal(-direction, ht, hb, hs.shadingNormal).xy,
                                 max(dot(-direction, hs.shadingNormal), 1e-4)));
+      Strategy vertexStrategy = brdfStrategy();
+#ifdef WORLD_GUIDING
+      vertexStrategy = worldStrategy(hs, hm, ht, hb);
+#endif
       vec3 d, sp;
-      directLight(hs, hm, brdfStrategy(), hwo, ht, hb, rng, d, sp);
+      directLight(hs, hm, vertexStrategy, hwo, ht, hb, rng, d, sp);
       vec3 direct = clampContribution(beta * (d + sp));
       li += direct;
       diffuseLight += clampContribution(firstDiffuseWeight * direct);
@@ -335,9 +438,20 @@ void main() {
       vec3 hwi;
       float hpdf;
       vec3 hweight;
-      if (!brdfSample(hm, hwo, hu, hwi, hpdf, hweight) || !(hpdf > 0.0)) break;
+      bool hguided;
+      if (!sampleScatter(vertexStrategy, hm, hwo, hu, hwi, hpdf, hweight, hguided) ||
+          !(hpdf > 0.0)) {
+        break;
+      }
       direction = toWorld(hwi, ht, hb, hs.shadingNormal);
       if (dot(direction, hs.geometricNormal) <= 0.0) break;
+#ifdef WORLD_GUIDING
+      if (pendingCount < WORLD_SAMPLES_PER_PIXEL) {
+        pending[pendingCount++] =
+            pendingWorldSample(hs.position, hs.geometricNormal, direction,
+                               brdfPdf(hm, hwo, hwi), hpdf, li, inverseThroughput(beta));
+      }
+#endif
       beta *= hweight;
       previousPdf = hpdf;
       if (bounce + 1u >= pc.rouletteDepth) {
@@ -349,6 +463,12 @@ void main() {
       origin = offsetOrigin(hs.position, hs.geometricNormal, direction);
     }
     vpl.radianceFlags = vec4(isFiniteVec(li) ? li : vec3(0.0), uintBitsToFloat(flags));
+#ifdef WORLD_GUIDING
+    for (uint i = 0u; i < pendingCount; ++i) {
+      worldSamples.s[WORLD_SAMPLES_PER_PIXEL * pixelIndex + i] =
+          completedWorldSample(pending[i], isFiniteVec(li) ? li : vec3(0.0));
+    }
+#endif
   }
 #ifdef UNIFORM_FIRST_BOUNCE
   {

@@ -13,6 +13,8 @@ namespace {
 
 // Bytes of one VPL (common/vpl.glsl: three vec4).
 constexpr uint64_t kVplBytes = 48;
+// Bytes of the world guide's samples per pixel: four of 32 (common/world_guide.glsl).
+constexpr uint64_t kWorldSampleBytes = 4 * 32;
 // Bytes of one probe sample (firstBounce "uniform"): three vec4 (GuidedPathTrace.comp).
 constexpr uint64_t kProbeBytes = 48;
 
@@ -35,6 +37,10 @@ class GuidedPathTrace : public RenderPass {
     s.addChoice("firstBounce", "mixture", {"mixture", "uniform"},
                 "mixture: the BRDF, or the learned mixture when guiding; uniform: uniform over "
                 "the hemisphere (the bench-ceiling's probe; not with guiding)")
+        .recompiles = true;
+    s.addBool("worldGuiding", false,
+              "sample the bounces after the first from the world-space guide (WorldGuide's "
+              "cells) and write its training samples")
         .recompiles = true;
     return s;
   }
@@ -75,6 +81,13 @@ class GuidedPathTrace : public RenderPass {
         .format(Format::RGBA32F)
         .layers(lobes)
         .ignored(!guiding);
+    if (params().getBool("worldGuiding")) {
+      r.addInputBuffer("worldCells", "last frame's world-guide cells (WorldGuide.cells, history)");
+      r.addOutputBuffer("worldSamples",
+                        "per pixel: four path vertices' sampled directions and what came back "
+                        "(WorldGuide trains on them)")
+          .bytesPerPixel(kWorldSampleBytes);
+    }
   }
 
   void compile(CompileContext& ctx) override {
@@ -87,6 +100,8 @@ class GuidedPathTrace : public RenderPass {
     if (params().getBool("guiding"))
       defines.insert_or_assign("GUIDED_FIRST_BOUNCE", std::string("1"));
     if (uniform) defines.insert_or_assign("UNIFORM_FIRST_BOUNCE", std::string("1"));
+    if (params().getBool("worldGuiding"))
+      defines.insert_or_assign("WORLD_GUIDING", std::string("1"));
     program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
                                                 "GuidedPathTrace/GuidedPathTrace.comp", defines);
   }
@@ -116,6 +131,10 @@ class GuidedPathTrace : public RenderPass {
     program_->set("specularAlbedoOut", ctx.texture("specularAlbedo"));
     program_->set("vpls", ctx.buffer("vpl"));
     if (ctx.has("probe")) program_->set("probes", ctx.buffer("probe"));
+    if (params().getBool("worldGuiding")) {
+      program_->set("worldCells", ctx.buffer("worldCells"));
+      program_->set("worldSamples", ctx.buffer("worldSamples"));
+    }
     if (params().getBool("guiding")) {
       program_->set("mixtureMoments", ctx.texture("mixtureMoments"));
       program_->set("mixtureState", ctx.texture("mixtureState"));

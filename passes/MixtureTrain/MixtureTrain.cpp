@@ -3,6 +3,7 @@
 #include <memory>
 
 #include "common/guiding_lobes.h"
+#include "common/guiding_training.h"
 #include "guidegraph/error.h"
 #include "guidegraph/registry.h"
 
@@ -30,17 +31,7 @@ class MixtureTrain : public RenderPass {
     s.addChoice("rule", "paper", {"paper", "stepwise"},
                 "paper: blend each frame's EM estimate by 0.7^k (k <= kMax); stepwise: online EM "
                 "on averaged sufficient statistics with step (k+1)^-stepExponent");
-    s.addFloat("stepExponent", 0.7, 0.5, 1.0, "stepwise: the step size's decay exponent");
-    s.addFloat("priorStrength", 0.0, 0.0, 10.0,
-               "stepwise: weight of the MAP prior on the covariance and pi, per batch (0: none)");
-    s.addFloat("priorVariance", 0.01, 1e-4, 0.25,
-               "stepwise: the prior lobe's variance per axis in the unit square");
-    s.addBool("fitVariance", false,
-              "stepwise: fit the lobe to the estimator's second moment (chi-square EM step)");
-    s.addBool("varianceWeight", false,
-              "stepwise: choose pi by a Newton step on the batch's second moment, not EM");
-    s.addFloat("outlierClamp", 0.0, 0.0, 1e6,
-               "stepwise: cap each training weight at this many mean weights (0: off)");
+    addStepwiseTrainingParams(s, "stepwise: ", {});
     addGuidingLobesParam(s);
     return s;
   }
@@ -81,9 +72,7 @@ class MixtureTrain : public RenderPass {
       uint32_t fixedSamples, window, allSamples, emIterations;
       float glossyRoughness, glossyMaxWeight;
       uint32_t stepwise;
-      float stepExponent, priorStrength, priorVariance;
-      uint32_t fitVariance, varianceWeight;
-      float outlierClamp;
+      StepwiseConstants training;
     } constants{params().getFloat("kMax"),
                 uint32_t(params().getInt("fixedSamples")),
                 params().getBool("neighbours") ? 5u : 1u,
@@ -92,12 +81,7 @@ class MixtureTrain : public RenderPass {
                 params().getFloat("glossyRoughness"),
                 params().getFloat("glossyMaxWeight"),
                 params().getString("rule") == "stepwise" ? 1u : 0u,
-                params().getFloat("stepExponent"),
-                params().getFloat("priorStrength"),
-                params().getFloat("priorVariance"),
-                params().getBool("fitVariance") ? 1u : 0u,
-                params().getBool("varianceWeight") ? 1u : 0u,
-                params().getFloat("outlierClamp")};
+                stepwiseConstants(params())};
     program_->setConstants(constants);
     program_->set("frameData", *ctx.frameData);
     program_->set("posW", ctx.texture("posW"));

@@ -79,20 +79,27 @@ bool sampleGuidingLobe(GuidingLobe lobe, vec2 u, out vec3 wiLocal) {
 }
 
 // The mixture density used everywhere a guided sample's pdf is needed (MIS included), for
-// K = GUIDING_LOBES lobes: sum_j pi_j N_j / (2 pi) + (1 - sum_j pi_j) p_brdf.
-float guidedMixturePdf(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo, vec3 wi) {
+// K = GUIDING_LOBES lobes: sum_j pi_j N_j / (2 pi) + (1 - sum_j pi_j) p_brdf. The lobes live
+// in their own hemisphere frame: `lobeFromLocal` turns the shading frame's directions (wo, wi)
+// into it (the identity for the screen-space guide; a world-space cell has its own axis).
+float guidedMixturePdf(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo, vec3 wi,
+                       mat3 lobeFromLocal) {
   float pdf = 0.0, total = 0.0;
+  vec3 wiLobe = lobeFromLocal * wi;
   for (uint j = 0u; j < GUIDING_LOBES; ++j) {
-    pdf += lobes[j].weight * guidingLobePdf(lobes[j], wi);
+    pdf += lobes[j].weight * guidingLobePdf(lobes[j], wiLobe);
     total += lobes[j].weight;
   }
   return pdf + (1.0 - total) * brdfPdf(m, wo, wi);
+}
+float guidedMixturePdf(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo, vec3 wi) {
+  return guidedMixturePdf(lobes, m, wo, wi, mat3(1.0));
 }
 
 // One sample of the mixture: u.z picks the component (lobe j with probability pi_j, else the
 // BRDF). Returns false for a null sample. `guided` tells whether a lobe produced it.
 bool sampleGuidedMixture(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo, vec3 u,
-                         out vec3 wi, out float pdf, out bool guided) {
+                         mat3 lobeFromLocal, out vec3 wi, out float pdf, out bool guided) {
   pdf = 0.0;
   guided = false;
   float cumulative = 0.0;
@@ -100,7 +107,10 @@ bool sampleGuidedMixture(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo
     cumulative += lobes[j].weight;
     if (!guided && u.z < cumulative) {
       guided = true;
-      if (!sampleGuidingLobe(lobes[j], u.xy, wi)) return false;
+      vec3 wiLobe;
+      if (!sampleGuidingLobe(lobes[j], u.xy, wiLobe)) return false;
+      wi = transpose(lobeFromLocal) * wiLobe;
+      if (!(wi.z > 0.0)) return false;  // below the shading hemisphere: a null sample
     }
   }
   if (!guided) {
@@ -112,8 +122,12 @@ bool sampleGuidedMixture(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo
       return false;
     }
   }
-  pdf = guidedMixturePdf(lobes, m, wo, wi);
+  pdf = guidedMixturePdf(lobes, m, wo, wi, lobeFromLocal);
   return pdf > 0.0;
+}
+bool sampleGuidedMixture(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo, vec3 u,
+                         out vec3 wi, out float pdf, out bool guided) {
+  return sampleGuidedMixture(lobes, m, wo, u, mat3(1.0), wi, pdf, guided);
 }
 
 // The single-lobe forms (the other lobes, if any, weigh nothing).

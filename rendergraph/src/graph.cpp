@@ -324,7 +324,8 @@ void Graph::Impl::validateEdges(const GraphDesc& desc) {
       fail(e.path, "size mismatch: '" + a + "' is " + sizeText(out) + " but '" + b + "' expects " +
                        sizeText(in));
     }
-    if (in.kind == ResourceKind::Buffer && (in.bytesPerPixel || in.fixedBytes) &&
+    // An import's size is the host's, checked when it is bound.
+    if (!fromImport && in.kind == ResourceKind::Buffer && (in.bytesPerPixel || in.fixedBytes) &&
         (in.bytesPerPixel != out.bytesPerPixel || in.fixedBytes != out.fixedBytes)) {
       fail(e.path, "size mismatch: buffer '" + a + "' has " + std::to_string(out.bytesPerPixel) +
                        " bytes per pixel + " + std::to_string(out.fixedBytes) + " but '" + b +

@@ -1,0 +1,111 @@
+// The world-space guide for the bounces after the first (beyond the paper): a fixed-size hashed
+// grid of cells, each a Gaussian in its hemisphere's Shirley-Chiu square mixed with the BRDF,
+// trained by the stepwise rule from every path vertex's sample. See passes/common/
+// world_guide.glsl for the layout and docs/guiding.md for the design.
+#include <cmath>
+#include <memory>
+
+#include "common/guiding_training.h"
+#include "guidegraph/error.h"
+#include "guidegraph/gpu_scene.h"
+#include "guidegraph/registry.h"
+#include "guidegraph/scene.h"
+
+namespace guidegraph {
+namespace {
+
+// common/world_guide.glsl: the header and a cell are 64 and 48 bytes, a trace sample 32, a
+// batched sample 16; each cell batches up to 25 (GUIDING_MAX_SAMPLES) samples per frame.
+constexpr uint64_t kHeaderBytes = 64, kCellBytes = 48, kBatchedBytes = 16, kBatch = 25;
+constexpr uint64_t kSamplesPerPixel = 4, kSampleBytes = 32;
+
+class WorldGuide : public RenderPass {
+ public:
+  static ParamSchema schema() {
+    ParamSchema s;
+    s.addInt("capacity", 8192, 64, 1 << 22,
+             "cells in the hashed grid (fixed memory: 48 B each, plus 400 B of batch)")
+        .recompiles = true;
+    s.addFloat("cellSize", 0.04, 1e-5, 1.0,
+               "a cell's edge as a fraction of the scene bounding box's diagonal");
+    s.addInt("normalBins", 1, 1, 4,
+             "normal bins per cube-face side (1: six, one per axis direction)");
+    s.addInt("probes", 8, 1, 64, "slots tried per key (linear probing)");
+    s.addInt("maxAge", 64, 1, 1 << 20, "frames a cell that no sample reaches is kept");
+    addStepwiseTrainingParams(s, "", {0.1, true, true, 20.0});
+    return s;
+  }
+
+  uint64_t cellsBytes() const {
+    return kHeaderBytes + kCellBytes * uint64_t(params().getInt("capacity"));
+  }
+
+  void reflect(Reflection& r) const override {
+    r.addInputBuffer("samples", "the trace's path-vertex samples (GuidedPathTrace.worldSamples)")
+        .bytesPerPixel(kSamplesPerPixel * kSampleBytes);
+    r.addInputBuffer("prevCells", "last frame's cells (a history edge from this pass's cells)")
+        .bytes(cellsBytes());
+    r.addOutputBuffer("cells", "the trained cells: header, then a key, age and Γ per cell")
+        .bytes(cellsBytes());
+    r.addInternalBuffer("batches", "this frame's samples per cell")
+        .bytes(kBatchedBytes * kBatch * uint64_t(params().getInt("capacity")));
+  }
+
+  void compile(CompileContext& ctx) override {
+    if (!ctx.scene) throw Error("WorldGuide needs a scene (render with --scene)");
+    Bounds3 bounds = ctx.scene->scene().bounds;
+    float diagonal = bounds.empty() ? 1.0f : glm::length(bounds.diagonal());
+    cellSize_ = std::max(diagonal, 1e-6f) * params().getFloat("cellSize");
+    ShaderDefines defines = ctx.defines;
+    defines.insert_or_assign("GUIDING_LOBES", std::string("1"));
+    carry_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
+                                              "WorldGuide/WorldGuideCarry.comp", defines);
+    bin_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
+                                            "WorldGuide/WorldGuideBin.comp", defines);
+    train_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
+                                              "WorldGuide/WorldGuideTrain.comp", defines);
+  }
+
+  void execute(ExecuteContext& ctx) override {
+    struct {
+      uint32_t capacity, side, probes, maxAge;
+      float cellSize;
+      uint32_t frame, samples;
+      StepwiseConstants training;
+    } constants{uint32_t(params().getInt("capacity")),
+                uint32_t(params().getInt("normalBins")),
+                uint32_t(params().getInt("probes")),
+                uint32_t(params().getInt("maxAge")),
+                cellSize_,
+                uint32_t(ctx.frame + 1),
+                uint32_t(kSamplesPerPixel * ctx.width * ctx.height),
+                stepwiseConstants(params())};
+    Buffer& cells = ctx.buffer("cells");
+    for (ComputeProgram* p : {carry_.get(), bin_.get(), train_.get()}) p->setConstants(constants);
+    carry_->set("prevCells", ctx.buffer("prevCells"));
+    carry_->set("cells", cells);
+    carry_->dispatch(ctx.cmd, constants.capacity);
+    bin_->set("samples", ctx.buffer("samples"));
+    bin_->set("cells", cells);
+    bin_->set("batches", ctx.buffer("batches"));
+    bin_->dispatch(ctx.cmd, constants.samples);
+    train_->set("cells", cells);
+    train_->set("batches", ctx.buffer("batches"));
+    train_->dispatch(ctx.cmd, constants.capacity);
+  }
+
+ private:
+  float cellSize_ = 1.0f;
+  std::unique_ptr<ComputeProgram> carry_, bin_, train_;
+};
+
+}  // namespace
+
+void registerWorldGuide(PassRegistry& registry) {
+  registry.add<WorldGuide>(
+      "WorldGuide",
+      "World-space guide for bounces after the first: a hashed grid of cells keyed by position "
+      "and normal, each a Gaussian + BRDF mixture trained by stepwise EM from path vertices.");
+}
+
+}  // namespace guidegraph

@@ -1,0 +1,57 @@
+#version 460
+// Bins the trace's samples into cells: each finds its cell's slot (claiming an empty one for
+// a new key by compare-and-swap) and, while the cell's batch has room, stores its square
+// point in the cell's frame, weight and pdfs. Samples past a full batch or a full probe
+// window only count (header stats).
+#include "world_guide_cells.glsl"
+
+layout(local_size_x = 64) in;
+layout(binding = 0, std430) readonly buffer Samples { WorldSample s[]; } samples;
+layout(binding = 1, std430) buffer Cells {
+  WorldGuideHeader header;
+  WorldCell cells[];
+} cells;
+layout(binding = 2, std430) writeonly buffer Batches { uvec4 b[]; } batches;
+
+void main() {
+  uint i = gl_GlobalInvocationID.x;
+  if (i >= pc.samples) return;
+  WorldSample s = samples.s[i];
+  float sourcePdf = s.directionWeight.w;
+  float weight = s.directionWeight.y;
+  if (!(sourcePdf > 0.0) || !isFiniteFloat(sourcePdf) || !isFiniteFloat(weight) ||
+      !isFiniteVec(s.positionNormal.xyz)) {
+    return;
+  }
+  WorldGuideHeader h = cells.header;
+  vec3 normal = unpackDirection(s.positionNormal.w);
+  uint bin = worldNormalBin(normal, pc.side);
+  vec3 local = transpose(worldCellFrame(bin, pc.side)) * unpackDirection(s.directionWeight.x);
+  if (!(local.z > 0.0)) return;  // below the cell's hemisphere: its lobe cannot hold it
+  uvec2 key = worldCellKey(s.positionNormal.xyz, bin, h);
+
+  int slot = -1;
+  for (uint k = 0u; k < pc.probes && slot < 0; ++k) {
+    uint at = (key.y + k) % pc.capacity;
+    if (cells.cells[at].keyAge.x == key.x) slot = int(at);
+  }
+  for (uint k = 0u; k < pc.probes && slot < 0; ++k) {
+    uint at = (key.y + k) % pc.capacity;
+    uint previous = atomicCompSwap(cells.cells[at].keyAge.x, 0u, key.x);
+    if (previous == 0u || previous == key.x) slot = int(at);
+  }
+  if (slot < 0) {
+    atomicAdd(cells.header.stats.y, 1u);
+    return;
+  }
+  cells.cells[slot].keyAge.y = pc.frame;
+  uint n = atomicAdd(cells.cells[slot].keyAge.z, 1u);
+  if (n >= WORLD_BATCH) {
+    atomicAdd(cells.header.stats.z, 1u);
+    return;
+  }
+  atomicAdd(cells.header.stats.w, 1u);
+  batches.b[uint(slot) * WORLD_BATCH + n] =
+      uvec4(packUnorm2x16(hemisphereToSquareEqualArea(local)), floatBitsToUint(weight),
+            floatBitsToUint(s.directionWeight.z), floatBitsToUint(sourcePdf));
+}

@@ -1,0 +1,48 @@
+// The stepwise training rule's parameters (guiding.glsl's GuidingTraining), declared once for
+// the passes that train with it: MixtureTrain per pixel, WorldGuide per cell.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "guidegraph/params.h"
+
+namespace guidegraph {
+
+struct StepwiseDefaults {
+  double priorStrength = 0.0;
+  bool fitVariance = false;
+  bool varianceWeight = false;
+  double outlierClamp = 0.0;
+};
+
+// `docPrefix` starts each description (e.g. "stepwise: " where the rule is a choice).
+inline void addStepwiseTrainingParams(ParamSchema& s, const std::string& docPrefix,
+                                      const StepwiseDefaults& d) {
+  s.addFloat("stepExponent", 0.7, 0.5, 1.0, docPrefix + "the step size's decay exponent");
+  s.addFloat("priorStrength", d.priorStrength, 0.0, 10.0,
+             docPrefix + "weight of the MAP prior on the covariance and pi, per batch (0: none)");
+  s.addFloat("priorVariance", 0.01, 1e-4, 0.25,
+             docPrefix + "the prior lobe's variance per axis in the unit square");
+  s.addBool("fitVariance", d.fitVariance,
+            docPrefix + "fit the lobe to the estimator's second moment (chi-square EM step)");
+  s.addBool("varianceWeight", d.varianceWeight,
+            docPrefix + "choose pi by a Newton step on the batch's second moment, not EM");
+  s.addFloat("outlierClamp", d.outlierClamp, 0.0, 1e6,
+             docPrefix + "cap each training weight at this many mean weights (0: off)");
+}
+
+// The push-constant image of GuidingTraining (six 4-byte fields, in its order).
+struct StepwiseConstants {
+  float stepExponent, priorStrength, priorVariance;
+  uint32_t fitVariance, varianceWeight;
+  float outlierClamp;
+};
+
+inline StepwiseConstants stepwiseConstants(const Params& p) {
+  return {p.getFloat("stepExponent"),       p.getFloat("priorStrength"),
+          p.getFloat("priorVariance"),      p.getBool("fitVariance") ? 1u : 0u,
+          p.getBool("varianceWeight") ? 1u : 0u, p.getFloat("outlierClamp")};
+}
+
+}  // namespace guidegraph
