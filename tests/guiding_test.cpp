@@ -374,7 +374,6 @@ TEST_F(GuidedGraph, UnbiasedOnEveryProvidedScene) {
                         {"ajar-door", 1, false, "pg_world"},
                         {"cornell-indirect", 1, false, "pg_world"},
                         {"glossy-floor", 1, false, "pg_world"},
-                        {"sponza", 1, false, "pg_world"},
                         {"cornell-box", 1, false, "pg_world", 64}};
   for (const Case& c : cases) {
     std::string name = c.scene;

@@ -1381,12 +1381,15 @@ LobeSummary summarise(const std::vector<EmResult>& results) {
 
 // The stepwise rules under the same hostile data: finite, pi in range, k counting on.
 TEST_F(GuidedMixture, StepwiseEmStaysFiniteAndInRangeOver10000Frames) {
-  for (uint32_t rule : {1u, 2u, 3u}) {
+  for (uint32_t rule : {1u, 2u, 3u, 4u}) {
     std::vector<EmResult> results = runEm(device, *shaders, 64, 10000, 0, rule);
     for (size_t i = 0; i < results.size(); ++i) {
       EXPECT_EQ(results[i].flags[0], 0.0f)
           << "rule " << rule << " thread " << i << " saw a non-finite or out-of-range state";
-      EXPECT_GT(results[i].extra[2], 10.0f) << "the stepwise rule does not stop at kMax";
+      // (Rule 4's lighting test restarts on data with no structure: k need not count on.)
+      if (rule != 4u) {
+        EXPECT_GT(results[i].extra[2], 10.0f) << "the stepwise rule does not stop at kMax";
+      }
     }
   }
 }
@@ -1425,6 +1428,22 @@ TEST_F(GuidedMixture, SingleHugeSamplesDoNotThrowTheLobe) {
   double robustError = std::hypot(robust.meanX - 0.3, robust.meanY - 0.6);
   double uncappedError = std::hypot(uncapped.meanX - 0.3, uncapped.meanY - 0.6);
   EXPECT_LT(robustError, uncappedError);
+}
+
+// The lighting-change test (rule 4): a target that jumps after 100 frames is found again
+// within 6 frames, where the same rule without the test (2) has moved less than halfway; on a
+// target that stays, the test leaves the fit as good as without it (no false restarts that
+// cost accuracy).
+TEST_F(GuidedMixture, StepwiseLightingTestFollowsAMovedTarget) {
+  LobeSummary with = summarise(runEm(device, *shaders, 64, 106, 6, 4));
+  LobeSummary without = summarise(runEm(device, *shaders, 64, 106, 6, 2));
+  EXPECT_NEAR(with.meanX, 0.7, 0.03);
+  EXPECT_NEAR(with.meanY, 0.3, 0.03);
+  EXPECT_LT(without.meanX, 0.5) << "without the test the lobe would have moved this fast too";
+  LobeSummary stays = summarise(runEm(device, *shaders, 64, 200, 1, 4));
+  EXPECT_NEAR(stays.meanX, 0.3, 0.01);
+  EXPECT_NEAR(stays.meanY, 0.6, 0.01);
+  EXPECT_NEAR(stays.varX, 0.01, 0.002);
 }
 
 // All-zero batches after training: the lobe keeps its shape, the mean weight decays to 0.

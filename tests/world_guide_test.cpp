@@ -1,11 +1,11 @@
 // The world-space guide (WorldGuide + GuidedPathTrace's worldGuiding): its cells fed crafted
 // samples (empty and dark cells, one huge sample, non-finite input, more keys than slots),
 // and the shipped graphs/pg_world.json trained on a scene (cells in use, finite, in range).
-#include <glm/glm.hpp>
-#include <glm/gtc/packing.hpp>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <glm/glm.hpp>
+#include <glm/gtc/packing.hpp>
 
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/resource.h"
@@ -49,8 +49,12 @@ float packOctahedral(glm::vec3 n) {
 
 Sample sampleAt(glm::vec3 p, glm::vec3 normal, glm::vec3 direction, float weight,
                 float pdf = 0.5f) {
-  return {{p.x, p.y, p.z}, packOctahedral(normal), packOctahedral(glm::normalize(direction)),
-          weight, 0.3f, pdf};
+  return {{p.x, p.y, p.z},
+          packOctahedral(normal),
+          packOctahedral(glm::normalize(direction)),
+          weight,
+          0.3f,
+          pdf};
 }
 
 std::shared_ptr<const Scene> providedScene(const std::string& name) {
@@ -87,11 +91,12 @@ TEST_F(WorldGuideCells, HardSamplesAndOverflowStayFinite) {
   glm::vec3 up(0, 1, 0);
   size_t next = 0;
   // A dark cell: twenty black samples.
-  for (int i = 0; i < 20; ++i) samples[next++] = sampleAt({1.0f, 0.5f, 1.0f}, up, {0, 1, 0.2f}, 0.0f);
+  for (int i = 0; i < 20; ++i)
+    samples[next++] = sampleAt({1.0f, 0.5f, 1.0f}, up, {0, 1, 0.2f}, 0.0f);
   // A bright cell: 30 samples (a batch holds 25), one of them 1e30.
   for (int i = 0; i < 30; ++i) {
-    samples[next++] = sampleAt({-1.0f, 0.5f, 2.0f}, up, {0.1f * float(i % 5), 1, 0.2f},
-                               i == 7 ? 1e30f : 1.0f);
+    samples[next++] =
+        sampleAt({-1.0f, 0.5f, 2.0f}, up, {0.1f * float(i % 5), 1, 0.2f}, i == 7 ? 1e30f : 1.0f);
   }
   // Non-finite input and a direction below the cell's hemisphere: ignored.
   float nan = std::nanf(""), inf = INFINITY;

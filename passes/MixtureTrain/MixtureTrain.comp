@@ -42,6 +42,7 @@ layout(push_constant) uniform Constants {
   uint fitVariance;       // stepwise: chi-square M-step
   uint varianceWeight;    // stepwise: pi by the second moment
   float outlierClamp;     // stepwise: cap on a training weight, in mean weights (0: off)
+  float lightingTest;     // stepwise: lighting-change test threshold (0: off)
 } pc;
 
 // The tile plus apron: hit, pdfs, radiance, flags and the position the VPL was generated at.
@@ -170,6 +171,7 @@ void main() {
     training.fitVariance = pc.fitVariance != 0u;
     training.varianceWeight = pc.varianceWeight != 0u;
     training.outlierClamp = pc.outlierClamp;
+    training.lightingTest = pc.lightingTest;
     guidingMixtureStep(lobes, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);
   } else {
     // The paper's rule is for one lobe (MixtureTrain.cpp refuses it with more).

@@ -34,6 +34,7 @@ void main() {
   t.fitVariance = pc.fitVariance != 0u;
   t.varianceWeight = pc.varianceWeight != 0u;
   t.outlierClamp = pc.outlierClamp;
+  t.lightingTest = pc.lightingTest;
   GuidingState lobes[GUIDING_LOBES];
   lobes[0] = GuidingState(c.moments, c.extra);
   guidingMixtureStep(lobes, x, w, brdfPdfs, sourcePdfs, count, t);

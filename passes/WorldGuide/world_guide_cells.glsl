@@ -16,4 +16,5 @@ layout(push_constant) uniform Constants {
   uint fitVariance;
   uint varianceWeight;
   float outlierClamp;
+  float lightingTest;
 } pc;

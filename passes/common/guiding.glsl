@@ -269,7 +269,13 @@ GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
 // - outlierClamp: a trained pixel's training weights are capped at this many times its mean
 //   (capped) weight, so one huge sample cannot throw the lobe, while weights that keep coming
 //   raise the mean and so the cap within a few frames (training only: the estimate is
-//   unbiased whatever the density).
+//   unbiased whatever the density);
+// - lightingTest: a lighting-change test (beyond depth and normal rejection): the batch's
+//   target-weighted log-likelihood ratio of the mixture against the BRDF alone,
+//   Λ = Σ w log(p_mix / p_brdf) / Σ w, is near log(1 - π) < 0 when the light no longer comes
+//   from where the lobes are (a moved light, a wrong reprojection) and positive when it does.
+//   Below lightingTest · log(1 - π), with an effective sample size of at least 3 (so one
+//   stray sample cannot trigger it), the lobes restart from this batch.
 struct GuidingTraining {
   float stepExponent;   // eta_k = (k + 1)^-stepExponent
   float priorStrength;  // 0: no prior
@@ -277,7 +283,10 @@ struct GuidingTraining {
   bool fitVariance;
   bool varianceWeight;
   float outlierClamp;  // 0: off
+  float lightingTest;  // 0: off; else the fraction of log(1 - pi) that fails the batch
 };
+
+const float GUIDING_LIGHTING_MIN_SAMPLES = 3.0;  // effective sample size the test needs
 
 const float GUIDING_MAX_EPOCHS = 65536.0;  // k saturates here (eta is then ~4e-4)
 const float GUIDING_MIN_POSTERIOR = 0.02;
@@ -298,6 +307,40 @@ vec2 guidingSecondMomentSlope(float pi, float g[GUIDING_MAX_SAMPLES],
     slope += vec2(-c * d, 2.0 * c * d * d / p);
   }
   return slope;
+}
+
+// The lighting test of GuidingTraining.lightingTest on a batch (weights w, already cleaned).
+bool guidingLightingChanged(GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_MAX_SAMPLES],
+                            float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
+                            uint count, float threshold) {
+  float piTotal = 0.0;
+  GuidingLobe fit[GUIDING_LOBES];
+  for (uint j = 0u; j < GUIDING_LOBES; ++j) {
+    fit[j] = lobeOf(lobes[j]);
+    piTotal += max(lobes[j].extra.y, 0.0);
+  }
+  piTotal = min(piTotal, GUIDING_MAX_WEIGHT);
+  float scale = 0.0;
+  for (uint i = 0u; i < count; ++i) scale = max(scale, w[i]);
+  if (!(scale > 0.0)) return false;
+  float total = 0.0, squares = 0.0, ratio = 0.0;
+  for (uint i = 0u; i < count; ++i) {
+    if (w[i] == 0.0) continue;
+    float ws = w[i] / scale;
+    float b = max(brdfPdfs[i], 0.0);
+    float g = 0.0;
+    for (uint j = 0u; j < GUIDING_LOBES; ++j)
+      g += max(lobes[j].extra.y, 0.0) * gaussianSquarePdf(fit[j], x[i]) * INV_TWO_PI;
+    float mixture = g + (1.0 - piTotal) * b;
+    // The ratio is at least 1 - pi where the BRDF can produce the direction; bounded for the
+    // rare direction it cannot.
+    float r = b > 0.0 ? clamp(mixture / b, 1e-3, 1e3) : 1e3;
+    total += ws;
+    squares += ws * ws;
+    ratio += ws * log(r);
+  }
+  if (!(total > 0.0) || total * total < GUIDING_LIGHTING_MIN_SAMPLES * squares) return false;
+  return ratio / total < threshold * log(1.0 - piTotal);
 }
 
 // k (epochs trained), kept in every lobe's layer alike; lobe 0's is read.
@@ -390,6 +433,10 @@ void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_
   if (!(measured > 0.0)) return;
   float eta = untrained ? 1.0 : pow(k + 1.0, -t.stepExponent);
   float nextK = untrained ? 0.0 : min(k + 1.0, GUIDING_MAX_EPOCHS);
+  if (!untrained && t.lightingTest > 0.0 && scale > 0.0 &&
+      guidingLightingChanged(lobes, x, w, brdfPdfs, count, t.lightingTest)) {
+    untrained = true;  // restart: this batch seeds the lobes, as for a new history
+  }
   if (!(scale > 0.0)) {
     // Nothing but darkness: the mean weight decays; the lobes keep their shapes.
     for (uint j = 0u; j < GUIDING_LOBES; ++j) {

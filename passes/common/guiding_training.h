@@ -14,6 +14,7 @@ struct StepwiseDefaults {
   bool fitVariance = false;
   bool varianceWeight = false;
   double outlierClamp = 0.0;
+  double lightingTest = 0.0;
 };
 
 // `docPrefix` starts each description (e.g. "stepwise: " where the rule is a choice).
@@ -30,19 +31,27 @@ inline void addStepwiseTrainingParams(ParamSchema& s, const std::string& docPref
             docPrefix + "choose pi by a Newton step on the batch's second moment, not EM");
   s.addFloat("outlierClamp", d.outlierClamp, 0.0, 1e6,
              docPrefix + "cap each training weight at this many mean weights (0: off)");
+  s.addFloat("lightingTest", d.lightingTest, 0.0, 1.0,
+             docPrefix +
+                 "restart the lobes when the batch's weighted log-likelihood ratio against the "
+                 "BRDF falls below this fraction of log(1 - pi): the light moved (0: off)");
 }
 
-// The push-constant image of GuidingTraining (six 4-byte fields, in its order).
+// The push-constant image of GuidingTraining (seven 4-byte fields, in its order).
 struct StepwiseConstants {
   float stepExponent, priorStrength, priorVariance;
   uint32_t fitVariance, varianceWeight;
-  float outlierClamp;
+  float outlierClamp, lightingTest;
 };
 
 inline StepwiseConstants stepwiseConstants(const Params& p) {
-  return {p.getFloat("stepExponent"),       p.getFloat("priorStrength"),
-          p.getFloat("priorVariance"),      p.getBool("fitVariance") ? 1u : 0u,
-          p.getBool("varianceWeight") ? 1u : 0u, p.getFloat("outlierClamp")};
+  return {p.getFloat("stepExponent"),
+          p.getFloat("priorStrength"),
+          p.getFloat("priorVariance"),
+          p.getBool("fitVariance") ? 1u : 0u,
+          p.getBool("varianceWeight") ? 1u : 0u,
+          p.getFloat("outlierClamp"),
+          p.getFloat("lightingTest")};
 }
 
 }  // namespace guidegraph

@@ -40,6 +40,12 @@ int32_t layerOf(const TextureRef& ref, const TextureAtlas& atlas) {
   return ref.texture < 0 ? -1 : int32_t(atlas.layerOfTexture[size_t(ref.texture)]);
 }
 
+void setSunInfo(GpuSceneInfo& info, const Sun& sun) {
+  float cosHalf = std::cos(glm::radians(sun.angularDiameterDegrees) * 0.5f);
+  info.sunDirection = glm::vec4(glm::normalize(sun.direction), cosHalf);
+  info.sunRadiance = glm::vec4(sun.radiance, 2.0f * float(M_PI) * (1.0f - cosHalf));
+}
+
 }  // namespace
 
 struct GpuScene::Allocation {
@@ -112,12 +118,7 @@ GpuScene::GpuScene(Device& device, std::shared_ptr<const Scene> scene,
   }
 
   GpuSceneInfo info{};
-  if (s.sun) {
-    float halfAngle = glm::radians(s.sun->angularDiameterDegrees) * 0.5f;
-    float cosHalf = std::cos(halfAngle);
-    info.sunDirection = glm::vec4(glm::normalize(s.sun->direction), cosHalf);
-    info.sunRadiance = glm::vec4(s.sun->radiance, 2.0f * float(M_PI) * (1.0f - cosHalf));
-  }
+  if (s.sun) setSunInfo(info, *s.sun);
   glm::vec3 centre = s.bounds.center();
   info.sceneBounds = glm::vec4(centre, glm::length(s.bounds.diagonal()) * 0.5f);
   info.counts = {uint32_t(s.triangleCount()), uint32_t(emissive.size()), uint32_t(lights.size()),
@@ -181,6 +182,22 @@ GpuScene::GpuScene(Device& device, std::shared_ptr<const Scene> scene,
                 atlas.layerCount, atlas.texels.data(), atlas.texels.size(), repeatSampler_);
   uploadTexture("environmentMap", Format::RGBA32F, envWidth, envHeight, 1, envTexels.data(),
                 envTexels.size() * sizeof(float), clampSampler_);
+}
+
+void GpuScene::setSun(const Sun& sun) {
+  if (!scene_->sun) {
+    throw Error(scene_->sourcePath.string() +
+                ": setSun: the scene has no sun, so its shaders do not sample one");
+  }
+  GpuSceneInfo info{};
+  setSunInfo(info, sun);
+  Buffer* sceneInfo = buffer("sceneInfo");
+  // The two vec4 at the start of SceneInfo; everything after them stays.
+  device_.submitAndWait([&](VkCommandBuffer cmd) {
+    transitionBuffer(cmd, *sceneInfo, transferDestination());
+    vkCmdUpdateBuffer(cmd, sceneInfo->buffer, 0, 2 * sizeof(glm::vec4), &info);
+    transitionBuffer(cmd, *sceneInfo, shaderReadAnyStage());
+  });
 }
 
 GpuScene::~GpuScene() {

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <sstream>
 
 #include "ErrorMeasure/error_measure.h"
@@ -30,8 +31,17 @@ struct Config {
   std::vector<std::string> params;
 };
 
+// A light that moves while the geometry stays: train on `scene`, switch to the sun of `to` (a
+// description of the same glTF), and score each frame after the switch against `to`'s reference.
+struct LightChange {
+  std::string scene, to;
+  uint32_t frames = 24;         // scored after the switch
+  uint32_t settledFrames = 16;  // of a run trained under `to`'s light: the level to recover to
+};
+
 struct Spec {
   std::string name, description;
+  std::optional<LightChange> lightChange;
   uint32_t width = 160, height = 90, referenceSpp = 1024, warmup = 2, frames = 16, movingFrames = 8;
   // Frames rendered after the warm-up's reset and before scoring, so temporal state (the
   // guiding mixtures) is trained; the moving camera trains at the path's start pose.
@@ -144,6 +154,19 @@ Spec loadSpec(const std::filesystem::path& file) {
     }
     s.configs.push_back(config);
   }
+  if (j.contains("lightChange")) {
+    const Json& c = j["lightChange"];
+    if (!c.is_object() || !c.contains("scene") || !c.contains("to"))
+      throw Error(f + ": lightChange: expected {\"scene\": name, \"to\": name, \"frames\": n}");
+    LightChange l;
+    l.scene = field<std::string>(c, f + ": lightChange", "scene", "");
+    l.to = field<std::string>(c, f + ": lightChange", "to", "");
+    l.frames = field<uint32_t>(c, f + ": lightChange", "frames", l.frames);
+    l.settledFrames = field<uint32_t>(c, f + ": lightChange", "settledFrames", l.settledFrames);
+    if (l.frames < 4 || l.settledFrames < 1)
+      throw Error(f + ": lightChange: frames must be at least 4 and settledFrames at least 1");
+    s.lightChange = l;
+  }
   for (const std::string& name : s.costConfigs) {
     bool known = false;
     for (const Config& c : s.configs) known = known || c.name == name;
@@ -234,6 +257,93 @@ ErrorMetrics medianMetrics(const std::vector<ErrorMetrics>& frames) {
   e.relMse = medianOf(&ErrorMetrics::relMse);
   e.mse = medianOf(&ErrorMetrics::mse);
   return e;
+}
+
+std::filesystem::path sceneFileOf(const std::string& name) {
+  return std::filesystem::path(graphsDir()) / ".." / "samples" / "scenes" / (name + ".scene.json");
+}
+
+// Frames after a light change until the error is back: the first frame from which the mean
+// relMSE of four frames is within 10% of the settled level (0 frames: never left it).
+std::string framesToRecover(const std::vector<ErrorMetrics>& after, double settled) {
+  for (size_t f = 0; f + 4 <= after.size(); ++f) {
+    double mean = 0;
+    for (size_t k = f; k < f + 4; ++k) mean += after[k].relMse / 4.0;
+    if (mean <= 1.1 * settled) return std::to_string(f);
+  }
+  return "> " + std::to_string(after.size() - 3);
+}
+
+void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
+                      ShaderLibrary& shaders, ReferenceCache& references, std::vector<Row>& rows,
+                      std::ostringstream& md) {
+  const LightChange& lc = *spec.lightChange;
+  auto before = std::make_shared<const Scene>(loadScene(sceneFileOf(lc.scene)));
+  Scene after = loadScene(sceneFileOf(lc.to));
+  if (!before->sun || !after.sun)
+    throw Error("lightChange: both '" + lc.scene + "' and '" + lc.to + "' need a sun (it moves)");
+  if (before->triangleCount() != after.triangleCount())
+    throw Error("lightChange: '" + lc.to + "' must be '" + lc.scene +
+                "' with another sun (same glTF), but its triangle count differs");
+  GpuScene gpu(device, before);
+  ReferenceRequest request;
+  request.scene = sceneFileOf(lc.to);
+  request.width = spec.width;
+  request.height = spec.height;
+  auto spp = spec.referenceSppByScene.find(lc.scene);
+  request.spp = spp == spec.referenceSppByScene.end() ? spec.referenceSpp : spp->second;
+  request.params = spec.referenceParams;
+  std::filesystem::path reference = references.ensure(device, registry, shaders, request);
+  GraphOptions options;
+  options.width = spec.width;
+  options.height = spec.height;
+  options.scene = &gpu;
+  md << "\n## Light change: " << lc.scene << " to " << lc.to << "\n\nEach configuration trains "
+     << spec.trainFrames << " frames under " << lc.scene << "'s sun; then the sun moves to "
+     << lc.to << "'s, the geometry and camera stay, and each of the next " << lc.frames
+     << " frames is scored against " << lc.to << "'s reference. *Settled* is the median of "
+     << lc.settledFrames << " frames of a run trained under the new sun from the start; "
+     << "*recovered after* is the first frame from which four frames' mean relMSE is within "
+        "10% of it.\n\n| config | settled relMSE | relMSE after 1 | 2 | 4 | 8 | 16 | recovered "
+        "after (frames) | settled FLIP | FLIP after 1 "
+        "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const Config& config : spec.configs) {
+    // The level to recover to: trained under the new light from the start.
+    gpu.setSun(*after.sun);
+    ErrorMetrics settled;
+    {
+      Graph graph(device, registry, shaders, benchGraph(config, registry), options);
+      setImageLoaderFile(graph.pass("benchReference"), reference);
+      for (uint32_t f = 0; f < spec.warmup + spec.trainFrames; ++f) graph.execute();
+      std::vector<ErrorMetrics> frames;
+      for (uint32_t f = 0; f < lc.settledFrames; ++f) {
+        graph.execute();
+        frames.push_back(errorMeasureMeans(device, graph, "benchFrameError"));
+      }
+      settled = medianMetrics(frames);
+    }
+    gpu.setSun(*before->sun);
+    Graph graph(device, registry, shaders, benchGraph(config, registry), options);
+    setImageLoaderFile(graph.pass("benchReference"), reference);
+    for (uint32_t f = 0; f < spec.warmup + spec.trainFrames; ++f) graph.execute();
+    gpu.setSun(*after.sun);
+    std::vector<ErrorMetrics> frames;
+    for (uint32_t f = 0; f < lc.frames; ++f) {
+      graph.execute();
+      frames.push_back(errorMeasureMeans(device, graph, "benchFrameError"));
+      rows.push_back({"light-change", lc.to, config.name, "static", f, 1, 0, 0, frames.back()});
+    }
+    gpu.setSun(*before->sun);
+    auto at = [&](uint32_t n) { return n <= frames.size() ? frames[n - 1].relMse : NAN; };
+    char line[512];
+    std::snprintf(line, sizeof line,
+                  "| %s | %.4g | %.4g | %.4g | %.4g | %.4g | %.4g | %s | %.4f | %.4f |\n",
+                  config.name.c_str(), settled.relMse, at(1), at(2), at(4), at(8), at(16),
+                  framesToRecover(frames, settled.relMse).c_str(), settled.flip, frames[0].flip);
+    md << line;
+    std::fprintf(stderr, "bench-quality: light change / %s: settled relMSE %.4g, after 1 %.4g\n",
+                 config.name.c_str(), settled.relMse, at(1));
+  }
 }
 
 }  // namespace
@@ -463,6 +573,8 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
     }
   }
 
+  if (spec.lightChange) benchLightChange(spec, device, registry, *shaders, references, rows, md);
+
   std::ofstream csv(out / (spec.name + ".csv"));
   csv << "kind,scene,config,camera,frame,spp,time_ms,frame_ms,flip,hdrflip,relmse,mse\n";
   for (const Row& r : rows) {
@@ -476,8 +588,13 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
   std::string prefix = (out / spec.name).string();
   std::string command = python.string() + " " + script.string() + " " + prefix + ".csv " + prefix;
   if (std::filesystem::exists(python) && std::system(command.c_str()) == 0) {
-    md << "\n## Plots\n\n![error against time](" << spec.name << "-error-vs-time.png)\n\n"
-       << "![error over frames](" << spec.name << "-error-over-frames.png)\n";
+    md << "\n## Plots\n";
+    if (!spec.scenes.empty()) {
+      md << "\n![error against time](" << spec.name << "-error-vs-time.png)\n\n"
+         << "![error over frames](" << spec.name << "-error-over-frames.png)\n";
+    }
+    if (spec.lightChange)
+      md << "\n![after the light moved](" << spec.name << "-light-change.png)\n";
   } else {
     md << "\n(Plots need the project's Python environment: bash scripts/setup-python.sh.)\n";
   }

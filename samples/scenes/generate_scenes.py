@@ -491,12 +491,29 @@ def glossy_floor(out):
     return tris
 
 
+def glossy_floor_sun_moved(out):
+    """The glossy floor with the sun turned 21 degrees toward +Z (the same glTF): its
+    patch lands about a metre further along the wall, the floor reflects it elsewhere, and the
+    geometry is unchanged, so reprojection by depth and normals keeps every pixel's stale
+    guide. The light-change bench switches to it after training on glossy-floor."""
+    with open(os.path.join(out, 'glossy-floor.scene.json')) as f:
+        doc = json.load(f)
+    doc['description'] = ('Glossy floor with the sun moved (generated): glossy-floor.scene.json '
+                          'with the sun 21 degrees further round, so its patch and the '
+                          'reflection of it move while the geometry stays (the light-change '
+                          'case of bench-quality).')
+    doc['sun']['direction'] = [r6(c) for c in normalize([1.0, 0.9, 0.6])]
+    write_description(os.path.join(out, 'glossy-floor-sun-moved.scene.json'), doc)
+    return 0
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--out', default=HERE, help='folder to write into (default: this one)')
     args = parser.parse_args()
     for name, make in (('ajar-door', ajar_door), ('cornell-indirect', cornell_indirect),
-                       ('glossy-floor', glossy_floor)):
+                       ('glossy-floor', glossy_floor),
+                       ('glossy-floor-sun-moved', glossy_floor_sun_moved)):
         print('%s: %d triangles' % (name, make(args.out)))
 
 

@@ -55,6 +55,10 @@ class GpuScene {
   void bind(ShaderProgram& program) const;
   Buffer* buffer(const std::string& name);
   Texture* texture(const std::string& name);
+  // Moves or recolours the sun between frames (a light that changes while the geometry does
+  // not). The scene must have had a sun when uploaded: its define is compiled in. Waits for
+  // the device.
+  void setSun(const Sun& sun);
 
  private:
   struct Allocation;

@@ -4,10 +4,11 @@
 // Gaussian with a uniform BRDF, to check EM finds it; mode 2: mode 1 with one huge sample far
 // from the Gaussian every 37th batch; mode 3: mode 1 for half the frames, then all-zero batches;
 // mode 4: every sample on one point (a corner, an edge, then the centre); mode 5: a target
-// that is as broad as the uniform BRDF.
+// that is as broad as the uniform BRDF; mode 6: mode 1 whose Gaussian jumps to (0.7, 0.3) at
+// frame 100 (a moved light).
 // Rule (pc.rule): 0 the paper's guidingEmStep; 1 stepwise EM; 2 stepwise with the MAP prior,
 // the chi-square fit, pi by the second moment and the outlier clamp; 3 stepwise with the prior
-// and the outlier clamp only.
+// and the outlier clamp only; 4 rule 2 with the lighting-change test.
 #include "common/guiding.glsl"
 #include "common/random.glsl"
 
@@ -24,6 +25,10 @@ GuidingTraining trainingOf(uint rule) {
   t.fitVariance = rule == 2u;
   t.varianceWeight = rule == 2u;
   t.outlierClamp = rule >= 2u ? 20.0 : 0.0;
+  t.fitVariance = t.fitVariance || rule == 4u;
+  t.varianceWeight = t.varianceWeight || rule == 4u;
+  t.priorStrength = rule == 3u || rule == 2u || rule == 4u ? 0.1 : 0.0;
+  t.lightingTest = rule == 4u ? 0.5 : 0.0;
   return t;
 }
 
@@ -42,14 +47,15 @@ void main() {
     uint n = guidingSampleCount(min(state.extra.z, 10.0), 10.0);
     for (uint i = 0u; i < GUIDING_MAX_SAMPLES; ++i) {
       q[i] = INV_TWO_PI;
-      if (pc.mode == 1u || pc.mode == 2u || pc.mode == 3u) {
+      if (pc.mode == 1u || pc.mode == 2u || pc.mode == 3u || pc.mode == 6u) {
+        vec2 centre = pc.mode == 6u && f >= 100u ? vec2(0.7, 0.3) : vec2(0.3, 0.6);
         // N((0.3, 0.6), diag(0.01, 0.004)) by Box-Muller, clamped into the square: a target
         // f = q, so every weight f / q is 1.
         float r = sqrt(-2.0 * log(max(1.0 - rngNext(rng), 1e-30))), a = TWO_PI * rngNext(rng);
-        x[i] = clamp(vec2(0.3, 0.6) + vec2(0.1, 0.063) * r * vec2(cos(a), sin(a)), 0.0, 1.0);
+        x[i] = clamp(centre + vec2(0.1, 0.063) * r * vec2(cos(a), sin(a)), 0.0, 1.0);
         w[i] = 1.0;
         p[i] = INV_TWO_PI;
-        vec2 d = (x[i] - vec2(0.3, 0.6)) / vec2(0.1, 0.063);
+        vec2 d = (x[i] - centre) / vec2(0.1, 0.063);
         q[i] = max(exp(-0.5 * dot(d, d)) / (TWO_PI * 0.1 * 0.063), 1e-6) * INV_TWO_PI;
         if (pc.mode == 2u && i == 0u && f % 37u == 36u) {
           x[i] = vec2(0.9, 0.1);
