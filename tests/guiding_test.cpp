@@ -458,10 +458,11 @@ TEST_F(GuidedGraph, TrainedGuidingIsNoNoisier) {
 // guide: Accumulate sums every frame's colour (and, with one lobe, Γ), and a single NaN or Inf
 // in any frame would stay in the sum; Γ itself is read back every 10th frame: finite, the
 // lobes' pi in total within [0.02, 0.95], k and the mean weight in range; so are the world
-// guide's cells, read every 100th frame.
+// guide's cells, read every 100th frame. The world-space guide runs on the glossy floor with
+// its sun swinging back and forth as well (a moving light).
 TEST_F(GuidedGraph, StaysFiniteAndInRangeOver10000Frames) {
-  auto scene = providedScene("cornell-box");
-  GpuScene gpu(device, scene);
+  auto cornell = providedScene("cornell-box"), glossy = providedScene("glossy-floor");
+  GpuScene cornellGpu(device, cornell), glossyGpu(device, glossy);
   struct Variant {
     const char* graph;
     int lobes;
@@ -469,6 +470,8 @@ TEST_F(GuidedGraph, StaysFiniteAndInRangeOver10000Frames) {
   for (Variant v : {Variant{"pg", 1}, Variant{"pg", 2}, Variant{"pg_world", 1}}) {
     int lobes = v.lobes;
     bool world = std::string(v.graph) == "pg_world";
+    const std::shared_ptr<const Scene>& scene = world ? glossy : cornell;
+    GpuScene& gpu = world ? glossyGpu : cornellGpu;
     SCOPED_TRACE(std::string(v.graph) + ", " + std::to_string(lobes) + " lobe(s)");
     std::ifstream in(sourceDir() / "graphs" / (std::string(v.graph) + ".json"));
     Json j = Json::parse(in);
@@ -495,6 +498,14 @@ TEST_F(GuidedGraph, StaysFiniteAndInRangeOver10000Frames) {
       float t = float(f % 64) / 64.0f;
       c.position += glm::vec3(0.3f * std::sin(6.2831853f * t), 0.0f, 0.0f);
       graph->setCamera(c);
+      if (world) {
+        Sun sun = *scene->sun;
+        float a = 0.4f * std::sin(6.2831853f * float(f % 97) / 97.0f);
+        glm::vec3 d = sun.direction;
+        sun.direction = {std::cos(a) * d.x + std::sin(a) * d.z, d.y,
+                         -std::sin(a) * d.x + std::cos(a) * d.z};
+        gpu.setSun(sun);
+      }
       graph->execute();
       if (world && (f + 1) % 100 == 0) {
         // Cells: 64-byte header, then 48 bytes each (key, age, count, 0; moments; extra).

@@ -27,7 +27,8 @@ struct Channel {
 
 constexpr Channel kChannels[] = {
     {"posW", Format::RGBA32F, "world position; w = 1 where geometry was hit, 0 for background"},
-    {"normW", Format::RGBA32F, "shading normal (normal-mapped), facing the camera"},
+    {"normW", Format::RGBA32F,
+     "shading normal (normal-mapped), facing the camera; w: material index + 1"},
     {"faceNormalW", Format::RGBA32F, "geometric normal, facing the camera"},
     {"baseColor", Format::RGBA16F, "glTF base colour (rgb) and metallic (a)"},
     {"specRough", Format::RGBA16F, "x: KHR_materials_specular factor, y: perceptual roughness"},

@@ -36,7 +36,8 @@ void main() {
   vec3 view = normalize(inPosition - frameData.cameraPosition.xyz);
   Surface s = surfaceFromAttributes(triangle, inPosition, inNormal, inUv, inTangent, view);
   posW = vec4(s.position, 1.0);
-  normW = vec4(s.shadingNormal, 0.0);
+  // w: the material's index + 1 (0: unknown), Reproject's hard geometric cut.
+  normW = vec4(s.shadingNormal, float(sceneTriangle(triangle).w) + 1.0);
   faceNormalW = vec4(s.geometricNormal, 0.0);
   baseColor = vec4(s.baseColor, s.metallic);
   specRough = vec4(s.specular, s.roughness, 0.0, 0.0);

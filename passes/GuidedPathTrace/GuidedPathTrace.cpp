@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "common/guiding_lobes.h"
+#include "common/world_guide.h"
 #include "guidegraph/error.h"
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
@@ -13,8 +14,6 @@ namespace {
 
 // Bytes of one VPL (common/vpl.glsl: three vec4).
 constexpr uint64_t kVplBytes = 48;
-// Bytes of the world guide's samples per pixel: four of 32 (common/world_guide.glsl).
-constexpr uint64_t kWorldSampleBytes = 4 * 32;
 // Bytes of one probe sample (firstBounce "uniform"): three vec4 (GuidedPathTrace.comp).
 constexpr uint64_t kProbeBytes = 48;
 
@@ -86,7 +85,7 @@ class GuidedPathTrace : public RenderPass {
       r.addOutputBuffer("worldSamples",
                         "per pixel: four path vertices' sampled directions and what came back "
                         "(WorldGuide trains on them)")
-          .bytesPerPixel(kWorldSampleBytes);
+          .bytesPerPixel(kWorldSamplesPerPixel * kWorldSampleBytes);
     }
   }
 

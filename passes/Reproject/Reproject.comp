@@ -26,7 +26,8 @@ layout(push_constant) uniform Constants {
   uint historyValid;          // 0 on the first frame and after a reset
   float viewThreshold;        // cos of the largest view change kept on glossy surfaces
   float glossyRoughness;      // surfaces below this roughness are view-dependent
-  float pad0, pad1;
+  uint materialCut;           // 1: reject history of another material (normW.w, 0: unknown)
+  float pad0;
 } pc;
 
 void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
@@ -36,15 +37,21 @@ void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
   }
 }
 
-bool acceptable(ivec2 texel, ivec2 size, vec3 position, vec3 normal, float viewDistance,
-                out vec3 previousNormal) {
+bool acceptable(ivec2 texel, ivec2 size, vec3 position, vec3 normal, float materialId,
+                float viewDistance, out vec3 previousNormal) {
   previousNormal = normal;
   if (any(lessThan(texel, ivec2(0))) || any(greaterThanEqual(texel, size))) return false;
   vec4 previous = imageLoad(prevPosW, texel);
   if (previous.w == 0.0) return false;
   float planeDistance = abs(dot(previous.xyz - position, normal));
   if (!(planeDistance <= pc.depthThreshold * viewDistance)) return false;
-  previousNormal = normalize(imageLoad(prevNormW, texel).xyz);
+  vec4 previousNormalId = imageLoad(prevNormW, texel);
+  previousNormal = normalize(previousNormalId.xyz);
+  // A hard geometric cut: another material is another surface, however close and parallel.
+  if (pc.materialCut != 0u && previousNormalId.w != 0.0 && materialId != 0.0 &&
+      previousNormalId.w != materialId) {
+    return false;
+  }
   return dot(previousNormal, normal) >= pc.normalThreshold;
 }
 
@@ -59,7 +66,8 @@ void main() {
     store(pixel, state);
     return;
   }
-  vec3 normal = normalize(imageLoad(normW, pixel).xyz);
+  vec4 normalId = imageLoad(normW, pixel);
+  vec3 normal = normalize(normalId.xyz);
   float viewDistance = max(distance(position.xyz, frameData.cameraPosition.xyz), 1e-6);
   // On a glossy surface the target Li fr cos follows the view: a lobe learned for another
   // view direction points at the old reflection, and with pi near its maximum the BRDF's own
@@ -94,7 +102,7 @@ void main() {
   for (int i = 0; i < 4; ++i) {
     ivec2 texel = base + candidates[i];
     vec3 oldNormal;
-    if (!acceptable(texel, size, position.xyz, normal, viewDistance, oldNormal)) continue;
+    if (!acceptable(texel, size, position.xyz, normal, normalId.w, viewDistance, oldNormal)) continue;
     GuidingState old[GUIDING_LOBES];
     bool finite = true;
     for (int j = 0; j < GUIDING_LOBES; ++j) {

@@ -26,6 +26,9 @@ class Reproject : public RenderPass {
     s.addFloat(
         "glossyRoughness", 0.5, 0.0, 2.0,
         "surfaces with roughness below this count as view-dependent (0: none; above 1: all)");
+    s.addBool("materialCut", true,
+              "reject history whose material differs (normW.w: material index + 1; 0, as from "
+              "a host's G-buffer without it, never cuts)");
     addGuidingLobesParam(s);
     return s;
   }
@@ -61,14 +64,17 @@ class Reproject : public RenderPass {
     struct {
       float depthThreshold, normalThreshold;
       uint32_t transformStatistics, historyValid;
-      float viewThreshold, glossyRoughness, pad[2];
+      float viewThreshold, glossyRoughness;
+      uint32_t materialCut;
+      float pad;
     } constants{params().getFloat("depthThreshold"),
                 params().getFloat("normalThreshold"),
                 params().getBool("transformStatistics") ? 1u : 0u,
                 ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW") ? 1u : 0u,
                 params().getFloat("viewThreshold"),
                 params().getFloat("glossyRoughness"),
-                {}};
+                params().getBool("materialCut") ? 1u : 0u,
+                0.0f};
     program_->setConstants(constants);
     program_->set("frameData", *ctx.frameData);
     for (const char* name : {"mvec", "posW", "normW", "specRough", "prevPosW", "prevNormW",

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "common/guiding_training.h"
+#include "common/world_guide.h"
 #include "guidegraph/error.h"
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
@@ -13,11 +14,6 @@
 
 namespace guidegraph {
 namespace {
-
-// common/world_guide.glsl: the header and a cell are 64 and 48 bytes, a trace sample 32, a
-// batched sample 16; each cell batches up to 25 (GUIDING_MAX_SAMPLES) samples per frame.
-constexpr uint64_t kHeaderBytes = 64, kCellBytes = 48, kBatchedBytes = 16, kBatch = 25;
-constexpr uint64_t kSamplesPerPixel = 4, kSampleBytes = 32;
 
 class WorldGuide : public RenderPass {
  public:
@@ -37,18 +33,18 @@ class WorldGuide : public RenderPass {
   }
 
   uint64_t cellsBytes() const {
-    return kHeaderBytes + kCellBytes * uint64_t(params().getInt("capacity"));
+    return kWorldHeaderBytes + kWorldCellBytes * uint64_t(params().getInt("capacity"));
   }
 
   void reflect(Reflection& r) const override {
     r.addInputBuffer("samples", "the trace's path-vertex samples (GuidedPathTrace.worldSamples)")
-        .bytesPerPixel(kSamplesPerPixel * kSampleBytes);
+        .bytesPerPixel(kWorldSamplesPerPixel * kWorldSampleBytes);
     r.addInputBuffer("prevCells", "last frame's cells (a history edge from this pass's cells)")
         .bytes(cellsBytes());
     r.addOutputBuffer("cells", "the trained cells: header, then a key, age and Γ per cell")
         .bytes(cellsBytes());
     r.addInternalBuffer("batches", "this frame's samples per cell")
-        .bytes(kBatchedBytes * kBatch * uint64_t(params().getInt("capacity")));
+        .bytes(kWorldBatchedBytes * kWorldBatch * uint64_t(params().getInt("capacity")));
   }
 
   void compile(CompileContext& ctx) override {
@@ -78,7 +74,7 @@ class WorldGuide : public RenderPass {
                 uint32_t(params().getInt("maxAge")),
                 cellSize_,
                 uint32_t(ctx.frame + 1),
-                uint32_t(kSamplesPerPixel * ctx.width * ctx.height),
+                uint32_t(kWorldSamplesPerPixel * ctx.width * ctx.height),
                 stepwiseConstants(params())};
     Buffer& cells = ctx.buffer("cells");
     for (ComputeProgram* p : {carry_.get(), bin_.get(), train_.get()}) p->setConstants(constants);
