@@ -58,6 +58,9 @@ struct Spec {
   // the paper's Figure 3: x, y, w, h in pixels of the bench size; empty: none.
   std::vector<uint32_t> crop;
   uint32_t cropScale = 4;
+  // Instead of a fixed crop, a window of this size placed per scene where the second
+  // configuration's 1-spp frame has the most less error than the first's (display values).
+  uint32_t autoCropWidth = 0, autoCropHeight = 0;
   std::vector<std::string> scenes;
   std::vector<Config> configs;
 };
@@ -109,6 +112,16 @@ Spec loadSpec(const std::filesystem::path& file) {
   s.trainFrames = field<uint32_t>(j, f, "trainFrames", s.trainFrames);
   s.costFrames = std::max(1u, field<uint32_t>(j, f, "costFrames", s.costFrames));
   s.cropScale = std::max(1u, field<uint32_t>(j, f, "cropScale", s.cropScale));
+  if (j.contains("autoCrop")) {
+    const Json& c = j["autoCrop"];
+    if (!c.is_array() || c.size() != 2 || !c[0].is_number_unsigned() || !c[1].is_number_unsigned())
+      throw Error(f + ": autoCrop: expected [width, height]");
+    s.autoCropWidth = c[0].get<uint32_t>();
+    s.autoCropHeight = c[1].get<uint32_t>();
+    if (!s.autoCropWidth || !s.autoCropHeight || s.autoCropWidth > s.width ||
+        s.autoCropHeight > s.height || j.contains("crop"))
+      throw Error(f + ": autoCrop: expected a size inside the bench size, and no crop beside it");
+  }
   if (j.contains("crop")) {
     const Json& c = j["crop"];
     if (!c.is_array() || c.size() != 4) throw Error(f + ": crop: expected [x, y, width, height]");
@@ -214,6 +227,42 @@ GraphDesc benchGraph(const Config& config, PassRegistry& registry) {
     desc.outputs.push_back({s.substr(0, s.find('.')), s.substr(s.find('.') + 1), "bench output"});
   }
   return desc;
+}
+
+// The w x h window where `better`'s display frame is closest to the reference compared with
+// `worse`'s: the largest sum of |worse - reference| - |better - reference| (rgba panels).
+std::vector<uint32_t> mostImprovedWindow(const std::vector<float>& reference,
+                                         const std::vector<float>& worse,
+                                         const std::vector<float>& better, uint32_t width,
+                                         uint32_t height, uint32_t w, uint32_t h) {
+  // Summed-area table of the per-pixel gain.
+  std::vector<double> table(size_t(width + 1) * (height + 1), 0.0);
+  for (uint32_t y = 0; y < height; ++y) {
+    for (uint32_t x = 0; x < width; ++x) {
+      double gain = 0;
+      for (int c = 0; c < 3; ++c) {
+        size_t i = (size_t(y) * width + x) * 4 + size_t(c);
+        gain += std::abs(worse[i] - reference[i]) - std::abs(better[i] - reference[i]);
+      }
+      table[size_t(y + 1) * (width + 1) + x + 1] = gain + table[size_t(y) * (width + 1) + x + 1] +
+                                                   table[size_t(y + 1) * (width + 1) + x] -
+                                                   table[size_t(y) * (width + 1) + x];
+    }
+  }
+  double best = -1e300;
+  std::vector<uint32_t> window{0, 0, w, h};
+  for (uint32_t y = 0; y + h <= height; ++y) {
+    for (uint32_t x = 0; x + w <= width; ++x) {
+      auto at = [&](uint32_t px, uint32_t py) { return table[size_t(py) * (width + 1) + px]; };
+      double sum = at(x + w, y + h) - at(x, y + h) - at(x + w, y) + at(x, y);
+      if (sum > best) {
+        best = sum;
+        window[0] = x;
+        window[1] = y;
+      }
+    }
+  }
+  return window;
 }
 
 bool isBenchPass(const std::string& name) {
@@ -551,12 +600,18 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
     md << "\n![" << sceneName << "](" << stripName << ")\n\nLeft to right: ";
     for (size_t i = 0; i < panelNames.size(); ++i) md << (i ? ", " : "") << panelNames[i];
     md << ".\n";
-    if (!spec.crop.empty()) {
+    std::vector<uint32_t> crop = spec.crop;
+    bool autoCrop = spec.autoCropWidth > 0 && panels.size() >= 4;
+    if (autoCrop) {
+      crop = mostImprovedWindow(panels[0], panels[1], panels[3], spec.width, spec.height,
+                                spec.autoCropWidth, spec.autoCropHeight);
+    }
+    if (!crop.empty()) {
       std::string cropName = spec.name + "-" + sceneName + "-crop.png";
       std::vector<std::string> command{venvPython(), scriptPath("crop_panels.py"),
                                        (out / stripName).string(), std::to_string(spec.width),
                                        std::to_string(spec.height)};
-      for (uint32_t v : spec.crop) command.push_back(std::to_string(v));
+      for (uint32_t v : crop) command.push_back(std::to_string(v));
       command.push_back(std::to_string(spec.cropScale));
       command.push_back((out / cropName).string());
       size_t shown = std::min<size_t>(panelNames.size(), 5);
@@ -565,8 +620,11 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
       for (const std::string& c : command) line += (line.empty() ? "" : " ") + c;
       if (std::filesystem::exists(venvPython()) && std::system(line.c_str()) == 0) {
         md << "\n![" << sceneName << " crop](" << cropName << ")\n\nZoomed (" << spec.cropScale
-           << "x, pixels " << spec.crop[0] << "," << spec.crop[1] << " size " << spec.crop[2] << "x"
-           << spec.crop[3] << "): ";
+           << "x, pixels " << crop[0] << "," << crop[1] << " size " << crop[2] << "x" << crop[3]
+           << (autoCrop ? ", placed where " + spec.configs[1].name + " removes the most error of " +
+                              spec.configs[0].name
+                        : std::string())
+           << "): ";
         for (size_t i = 0; i < shown; ++i) md << (i ? ", " : "") << panelNames[i];
         md << ".\n";
       }
