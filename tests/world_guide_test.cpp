@@ -65,7 +65,7 @@ std::shared_ptr<const Scene> providedScene(const std::string& name) {
 class WorldGuideCells : public GraphTest {};
 
 // The cells of a capacity-64 grid, fed per frame: a cell of only black samples, a cell with
-// one sample 1e30 times the others (and more samples than a batch holds), non-finite and
+// one sample 1e30 times the others (and more samples than a batch keeps), non-finite and
 // below-hemisphere samples, and 200 other keys for 64 slots with 2 probes. Nothing
 // non-finite reaches a cell; pi stays within its bounds; the counters see the overflow.
 TEST_F(WorldGuideCells, HardSamplesAndOverflowStayFinite) {
@@ -93,8 +93,8 @@ TEST_F(WorldGuideCells, HardSamplesAndOverflowStayFinite) {
   // A dark cell: twenty black samples.
   for (int i = 0; i < 20; ++i)
     samples[next++] = sampleAt({1.0f, 0.5f, 1.0f}, up, {0, 1, 0.2f}, 0.0f);
-  // A bright cell: 30 samples (a batch holds 25), one of them 1e30.
-  for (int i = 0; i < 30; ++i) {
+  // A bright cell: 60 samples (a batch keeps a random 25), one of them 1e30.
+  for (int i = 0; i < 60; ++i) {
     samples[next++] =
         sampleAt({-1.0f, 0.5f, 2.0f}, up, {0.1f * float(i % 5), 1, 0.2f}, i == 7 ? 1e30f : 1.0f);
   }
@@ -127,7 +127,7 @@ TEST_F(WorldGuideCells, HardSamplesAndOverflowStayFinite) {
     EXPECT_EQ(h.capacity, 64u);
     EXPECT_EQ(h.frame, frame);
     EXPECT_GT(h.noSlot, 0u) << "200 keys cannot fit 64 slots";
-    EXPECT_GT(h.overBatch, 0u) << "the bright cell gets more samples than a batch holds";
+    EXPECT_GT(h.overBatch, 0u) << "the bright cell gets more samples than a batch keeps";
     EXPECT_LE(h.inUse, 64u);
     EXPECT_GT(h.inUse, 32u);
     uint32_t trained = 0;

@@ -1,8 +1,10 @@
 #version 460
 // Bins the trace's samples into cells: each finds its cell's slot (claiming an empty one for
-// a new key by compare-and-swap) and, while the cell's batch has room, stores its square
-// point in the cell's frame, weight and pdfs. Samples past a full batch or a full probe
-// window only count (header stats).
+// a new key by compare-and-swap) and stores its square point in the cell's frame, weight and
+// pdfs into the cell's batch. A batch keeps a uniform random subset of the cell's samples
+// (reservoir sampling on the arrival count), not the first to arrive, which would always be
+// the pixels whose workgroups run first. Samples left out, or with no free slot in their
+// probe window, only count (header stats).
 #include "world_guide_cells.glsl"
 
 layout(local_size_x = 64) in;
@@ -47,8 +49,13 @@ void main() {
   cells.cells[slot].keyAge.y = pc.frame;
   uint n = atomicAdd(cells.cells[slot].keyAge.z, 1u);
   if (n >= WORLD_BATCH) {
-    atomicAdd(cells.header.stats.z, 1u);
-    return;
+    // The (n + 1)-th sample replaces a uniformly chosen one with probability WORLD_BATCH /
+    // (n + 1). Two replacing the same entry at once leave one of them.
+    n = worldHash(i ^ worldHash(pc.frame)) % (n + 1u);
+    if (n >= WORLD_BATCH) {
+      atomicAdd(cells.header.stats.z, 1u);
+      return;
+    }
   }
   atomicAdd(cells.header.stats.w, 1u);
   batches.b[uint(slot) * WORLD_BATCH + n] =

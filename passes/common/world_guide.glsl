@@ -39,7 +39,7 @@ struct WorldSample {
                          // direction; w: the pdf it was sampled with (<= 0: no sample)
 };
 
-// Samples a cell keeps per frame (the rest only count): guidingMixtureStep's batch.
+// Samples a cell keeps per frame, a random subset of those it gets: guidingMixtureStep's batch.
 const uint WORLD_BATCH = GUIDING_MAX_SAMPLES;
 
 vec2 octEncode(vec3 n) {
