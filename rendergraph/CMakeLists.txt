@@ -5,6 +5,7 @@ add_library(guidegraph SHARED
   src/gpu_scene.cpp
   src/graph.cpp
   src/graph_desc.cpp
+  src/json_text.cpp
   src/image_io.cpp
   src/params.cpp
   src/pass.cpp

@@ -22,10 +22,12 @@ add_executable(guidegraph_tests
   svgf_test.cpp
   scene/bvh_tests.cpp
   scene/error_tests.cpp
+  scene/input_limits_tests.cpp
   scene/generated_scene_tests.cpp
   scene/real_scene_tests.cpp
   scene/test_util.cpp
   embed_test.cpp
+  reliability_test.cpp
   ceiling_fit_test.cpp
 )
 target_link_libraries(guidegraph_tests PRIVATE guidegraph guidegraph_passes guidegraph_cli_lib GTest::gmock GTest::gtest_main)

@@ -137,6 +137,13 @@ void Device::createMessenger() {
 void Device::queryPhysicalDevice() {
   vkGetPhysicalDeviceProperties(physicalDevice_, &properties_);
   vkGetPhysicalDeviceMemoryProperties(physicalDevice_, &memoryProperties_);
+  VkPhysicalDeviceMaintenance3Properties maintenance3{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_MAINTENANCE_3_PROPERTIES};
+  VkPhysicalDeviceProperties2 properties2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  properties2.pNext = &maintenance3;
+  vkGetPhysicalDeviceProperties2(physicalDevice_, &properties2);
+  if (maintenance3.maxMemoryAllocationSize)
+    maxAllocationBytes_ = maintenance3.maxMemoryAllocationSize;
   if (VK_API_VERSION_MINOR(properties_.apiVersion) < 3 &&
       VK_API_VERSION_MAJOR(properties_.apiVersion) == 1) {
     throw Error("device " + name() + " supports Vulkan " +
@@ -192,11 +199,14 @@ Device::Device(const DeviceOptions& options)
   if (validation_) createMessenger();
 
   std::string selection = options.selection;
+  std::string label =
+      options.selectionName.empty() ? "DeviceOptions::selection" : options.selectionName;
   if (selection.empty()) {
     const char* env = std::getenv("GUIDEGRAPH_DEVICE");
     selection = env ? env : "auto";
+    label = "GUIDEGRAPH_DEVICE";
   }
-  pickPhysicalDevice(selection);
+  pickPhysicalDevice(selection, label);
   queryPhysicalDevice();
 
   uint32_t familyCount = 0;
@@ -304,7 +314,7 @@ Device::Device(const ExternalDevice& external, const DeviceOptions& options)
   createCommandPool();
 }
 
-void Device::pickPhysicalDevice(const std::string& selection) {
+void Device::pickPhysicalDevice(const std::string& selection, const std::string& label) {
   uint32_t count = 0;
   vkEnumeratePhysicalDevices(instance_, &count, nullptr);
   std::vector<VkPhysicalDevice> devices(count);
@@ -331,19 +341,19 @@ void Device::pickPhysicalDevice(const std::string& selection) {
       if (!isCpu(i)) chosen = int(i);
     }
     if (chosen < 0 && selection == "gpu") {
-      throw Error("GUIDEGRAPH_DEVICE=gpu but only CPU devices are present: " + list);
+      throw Error(label + "=gpu but only CPU devices are present: " + list);
     }
     for (uint32_t i = 0; i < count && chosen < 0; ++i) chosen = int(i);
   } else if (selection == "lavapipe" || selection == "cpu") {
     for (uint32_t i = 0; i < count && chosen < 0; ++i) {
       if (isCpu(i)) chosen = int(i);
     }
-    if (chosen < 0) throw Error("GUIDEGRAPH_DEVICE=" + selection + " but no CPU device: " + list);
+    if (chosen < 0) throw Error(label + "=" + selection + " but no CPU device: " + list);
   } else {
     char* end = nullptr;
     long index = std::strtol(selection.c_str(), &end, 10);
     if (end == selection.c_str() || *end != '\0' || index < 0 || index >= long(count)) {
-      throw Error("GUIDEGRAPH_DEVICE='" + selection +
+      throw Error(label + " '" + selection +
                   "': expected auto, gpu, lavapipe or a device index; devices are " + list);
     }
     chosen = int(index);
@@ -375,8 +385,22 @@ uint32_t Device::findMemoryType(uint32_t typeBits, VkMemoryPropertyFlags flags) 
   throw Error("no Vulkan memory type with the requested properties");
 }
 
+void Device::checkAllocation(uint64_t bytes, uint32_t typeBits, VkMemoryPropertyFlags flags,
+                             const std::string& what) const {
+  auto mib = [](uint64_t b) { return std::to_string((b + (1u << 20) - 1) >> 20) + " MiB"; };
+  if (bytes > maxAllocationBytes_)
+    throw Error(what + " needs " + mib(bytes) + " in one allocation; " + name() +
+                " allows at most " + mib(maxAllocationBytes_) + " (maxMemoryAllocationSize)");
+  uint32_t type = findMemoryType(typeBits, flags);
+  uint64_t heap = memoryProperties_.memoryHeaps[memoryProperties_.memoryTypes[type].heapIndex].size;
+  if (bytes > heap)
+    throw Error(what + " needs " + mib(bytes) + "; the memory heap of " + name() + " has " +
+                mib(heap));
+}
+
 VkDeviceMemory Device::allocate(const VkMemoryRequirements& requirements,
                                 VkMemoryPropertyFlags flags, bool deviceAddress) {
+  checkAllocation(requirements.size, requirements.memoryTypeBits, flags, "an allocation");
   VkMemoryAllocateInfo info{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   VkMemoryAllocateFlagsInfo addressFlags{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_FLAGS_INFO};
   addressFlags.flags = VK_MEMORY_ALLOCATE_DEVICE_ADDRESS_BIT;

@@ -575,6 +575,26 @@ void Graph::Impl::createResources(const GraphDesc& desc) {
 
 void Graph::Impl::allocate() {
   VkDevice dev = device.handle();
+  // Sizes are checked against the device before anything is allocated, so a frame size too
+  // large for it fails naming the size and the resource rather than inside Vulkan.
+  const std::string frame =
+      file + ": frame size " + std::to_string(options.width) + "x" + std::to_string(options.height);
+  const uint32_t maxSide = device.properties().limits.maxImageDimension2D;
+  for (const Resource& r : resources) {
+    if (r.desc.kind == ResourceKind::Texture && (r.width > maxSide || r.height > maxSide))
+      throw Error(frame + ": texture '" + r.key + "' would be " + std::to_string(r.width) + "x" +
+                  std::to_string(r.height) + ", over " + device.name() + "'s limit of " +
+                  std::to_string(maxSide) + " per side (maxImageDimension2D)");
+  }
+  uint64_t planned = 0;  // device-local bytes so far, against the heap
+  auto checked = [&](const VkMemoryRequirements& req, const std::string& what) {
+    device.checkAllocation(req.size, req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT,
+                           frame + ": " + what);
+    planned += req.size;
+    device.checkAllocation(planned, req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT,
+                           frame + ": the graph's resources up to " + what);
+    return device.allocate(req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+  };
   for (Resource& r : resources) {
     if (r.desc.kind == ResourceKind::Buffer && r.importIndex >= 0) {
       r.buffer.name = r.key;  // the host's, bound at each recorded frame
@@ -591,7 +611,7 @@ void Graph::Impl::allocate() {
       vkCheck(vkCreateBuffer(dev, &info, nullptr, &r.buffer.buffer), "vkCreateBuffer");
       VkMemoryRequirements req;
       vkGetBufferMemoryRequirements(dev, r.buffer.buffer, &req);
-      r.bufferMemory = device.allocate(req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+      r.bufferMemory = checked(req, "buffer '" + r.key + "'");
       vkBindBufferMemory(dev, r.buffer.buffer, r.bufferMemory, 0);
       memory.bytesWithoutAliasing += req.size;
       memory.bytesWithAliasing += req.size;
@@ -618,6 +638,20 @@ void Graph::Impl::allocate() {
       usage |= VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
     if (features & VK_FORMAT_FEATURE_DEPTH_STENCIL_ATTACHMENT_BIT) {
       usage |= VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT;
+    }
+    VkImageFormatProperties limits{};
+    if (vkGetPhysicalDeviceImageFormatProperties(device.physicalDevice(), vkFormat,
+                                                 VK_IMAGE_TYPE_2D, VK_IMAGE_TILING_OPTIMAL, usage,
+                                                 0, &limits) == VK_SUCCESS) {
+      uint64_t bytes = uint64_t(r.width) * r.height * r.desc.layers * bytesPerTexel(r.desc.format);
+      if (r.width > limits.maxExtent.width || r.height > limits.maxExtent.height ||
+          bytes > limits.maxResourceSize)
+        throw Error(frame + ": texture '" + r.key + "' (" + std::to_string(r.width) + "x" +
+                    std::to_string(r.height) + " " + std::string(formatName(r.desc.format)) + ", " +
+                    std::to_string(bytes >> 20) + " MiB) is over what " + device.name() +
+                    " allows for that format (" + std::to_string(limits.maxExtent.width) + "x" +
+                    std::to_string(limits.maxExtent.height) + ", " +
+                    std::to_string(limits.maxResourceSize >> 20) + " MiB)");
     }
     size_t copies = r.history ? 2 : 1;
     r.textures.resize(copies);
@@ -673,7 +707,7 @@ void Graph::Impl::allocate() {
   }
   for (Slot& slot : slots) {
     VkMemoryRequirements req{slot.size, 256, slot.typeBits};
-    slot.memory = device.allocate(req, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+    slot.memory = checked(req, "an aliased texture slot");
     memory.bytesWithAliasing += slot.size;
   }
   memory.transientTextures = uint32_t(transients.size());
@@ -686,7 +720,7 @@ void Graph::Impl::allocate() {
         vkCheck(vkBindImageMemory(dev, t.texture.image, slots[size_t(r.aliasSlot)].memory, 0),
                 "vkBindImageMemory (aliased)");
       } else {
-        t.ownMemory = device.allocate(t.requirements, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+        t.ownMemory = checked(t.requirements, "texture '" + t.texture.name + "'");
         vkCheck(vkBindImageMemory(dev, t.texture.image, t.ownMemory, 0), "vkBindImageMemory");
         memory.bytesWithAliasing += t.requirements.size;
       }

@@ -8,6 +8,7 @@
 
 #include "guidegraph/error.h"
 #include "guidegraph/graph.h"
+#include "json_text.h"
 
 namespace guidegraph {
 namespace {
@@ -84,55 +85,12 @@ std::vector<GraphDesc::Edge> parseEdges(const std::string& file, const Json& roo
   return edges;
 }
 
-// nlohmann keeps the last of duplicate keys silently; a parser callback catches them.
-struct DuplicateKeyFinder {
-  std::vector<std::pair<std::set<std::string>, std::string>> stack;  // keys seen, current key
-  std::string duplicatePath;
-  bool operator()(int, nlohmann::detail::parse_event_t event, Json& parsed) {
-    using Event = nlohmann::detail::parse_event_t;
-    if (event == Event::object_start) {
-      stack.push_back({});
-    } else if (event == Event::object_end) {
-      if (!stack.empty()) stack.pop_back();
-    } else if (event == Event::key && !stack.empty() && duplicatePath.empty()) {
-      std::string key = parsed.get<std::string>();
-      if (!stack.back().first.insert(key).second) {
-        for (size_t i = 0; i + 1 < stack.size(); ++i) duplicatePath += stack[i].second + ".";
-        duplicatePath += key;
-      }
-      stack.back().second = key;
-    }
-    return true;
-  }
-};
-
 }  // namespace
 
 GraphDesc GraphDesc::parse(const std::string& text, const std::string& file) {
-  Json root;
-  DuplicateKeyFinder duplicates;
-  try {
-    root = Json::parse(text, std::ref(duplicates));
-  } catch (const Json::parse_error& e) {
-    // Turn the byte offset into line and column, which editors understand.
-    size_t line = 1, column = 1;
-    for (size_t i = 0; i < e.byte && i < text.size(); ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        column = 1;
-      } else {
-        ++column;
-      }
-    }
-    std::string what = e.what();
-    size_t cut = what.find("syntax error");
-    throw Error(file + ":" + std::to_string(line) + ":" +
-                std::to_string(column > 1 ? column - 1 : 1) + ": JSON " +
-                (cut == std::string::npos ? what : what.substr(cut)));
-  }
-  if (!duplicates.duplicatePath.empty()) {
-    fail(file, duplicates.duplicatePath, "duplicate name (each key may appear once)");
-  }
+  // Nesting, duplicate keys (nlohmann would keep the last silently), syntax and number range
+  // are checked there; every error names the file and the line, column or JSON path.
+  Json root = detail::parseStrictJson<Json>(text, file);
   if (!root.is_object()) fail(file, "", "expected a JSON object, got " + describe(root));
   checkFields(file, "", root,
               {"name", "description", "passes", "imports", "edges", "history", "outputs"});

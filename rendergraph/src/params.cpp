@@ -140,7 +140,11 @@ Json ParamSchema::parseText(const std::string& name, const std::string& text) co
     size_t used = 0;
     double v = std::stod(text, &used);
     if (used != text.size()) return text;
-    if (p->type == ParamType::Int && std::floor(v) == v) return int64_t(v);
+    // "nan" and "inf" stay text, so check() quotes them rather than JSON's null.
+    if (!std::isfinite(v)) return text;
+    // Only integers that int64 holds exactly become ints; 1e30 stays a double for check().
+    if (p->type == ParamType::Int && std::floor(v) == v && std::fabs(v) <= 9007199254740992.0)
+      return int64_t(v);
     return v;
   } catch (const std::exception&) {
     return text;

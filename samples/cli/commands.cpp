@@ -1,12 +1,15 @@
 #include "commands.h"
 
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <fstream>
 #include <numeric>
+#include <set>
 
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
@@ -49,6 +52,7 @@ DeviceOptions deviceOptions(const CommonOptions& common) {
   DeviceOptions options;
   options.validation = common.validate;
   options.selection = common.device;
+  options.selectionName = "--device";
   return options;
 }
 
@@ -115,8 +119,94 @@ std::string passesDir() {
       .string();
 }
 
+namespace {
+
+// SIGINT / SIGTERM during a render: finish the frame in progress, write what is complete and
+// stop. A second signal kills as usual (SA_RESETHAND); outputs are renamed into place whole,
+// so even then no truncated file carries an output's name.
+volatile std::sig_atomic_t stopSignal = 0;
+
+extern "C" void requestStop(int signal) {
+  stopSignal = signal;
+}
+
+class StopOnSignal {
+ public:
+  StopOnSignal() {
+    stopSignal = 0;
+    struct sigaction action {};
+    action.sa_handler = requestStop;
+    // SA_RESTART: the frame in progress (fence waits, file writes) carries on undisturbed.
+    action.sa_flags = SA_RESETHAND | SA_RESTART;
+    sigemptyset(&action.sa_mask);
+    sigaction(SIGINT, &action, &oldInt_);
+    sigaction(SIGTERM, &action, &oldTerm_);
+  }
+  ~StopOnSignal() {
+    sigaction(SIGINT, &oldInt_, nullptr);
+    sigaction(SIGTERM, &oldTerm_, nullptr);
+  }
+  int signal() const { return stopSignal; }
+
+ private:
+  struct sigaction oldInt_ {};
+  struct sigaction oldTerm_ {};
+};
+
+// --out problems are found before any frame is rendered.
+std::filesystem::path checkOutFolder(const std::string& out) {
+  if (out.empty()) throw Error("--out '': expected a folder name");
+  std::filesystem::path path(out);
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_directory(path, ec))
+    throw Error("--out '" + out + "': exists and is not a folder");
+  std::filesystem::create_directories(path, ec);
+  if (ec) throw Error("--out '" + out + "': cannot create the folder: " + ec.message());
+  if (::access(path.c_str(), W_OK) != 0)
+    throw Error("--out '" + out + "': the folder is not writable");
+  return path;
+}
+
+void checkOutFile(const std::string& file) {
+  if (file.empty()) throw Error("--out '': expected a file name ending in .exr or .png");
+  std::filesystem::path path(file);
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec))
+    throw Error("--out '" + file + "': is a folder, expected a file name");
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+  if (ext != ".exr" && ext != ".png")
+    throw Error("--out '" + file + "': expected a file name ending in .exr or .png");
+  std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : ".";
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw Error("--out '" + file + "': cannot create its folder: " + ec.message());
+  if (::access(dir.c_str(), W_OK) != 0)
+    throw Error("--out '" + file + "': its folder is not writable");
+}
+
+// Image files and timings.json already in the folder, to tell apart from this run's.
+std::set<std::string> existingOutputs(const std::filesystem::path& dir) {
+  std::set<std::string> names;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    std::string name = entry.path().filename().string();
+    std::string ext = entry.path().extension().string();
+    if (!name.empty() && name[0] != '.' &&
+        (ext == ".exr" || ext == ".png" || name == "timings.json"))
+      names.insert(name);
+  }
+  return names;
+}
+
+}  // namespace
+
 int render(const CommonOptions& common, const RenderOptions& options) {
   auto [width, height] = parseSize(options.size);
+  std::filesystem::path out;
+  if (options.onlyOutput.empty())
+    out = checkOutFolder(options.out);
+  else
+    checkOutFile(options.onlyOutputFile);
   GraphDesc desc = GraphDesc::load(options.graph);
   Device device(deviceOptions(common));
   PassRegistry registry;
@@ -136,22 +226,28 @@ int render(const CommonOptions& common, const RenderOptions& options) {
   graphOptions.scene = gpuScene.get();
   Graph graph(device, registry, *shaders, desc, graphOptions);
 
-  std::filesystem::path out(options.out);
-  if (options.onlyOutput.empty()) std::filesystem::create_directories(out);
+  std::set<std::string> before;
+  if (options.onlyOutput.empty()) before = existingOutputs(out);
+  std::set<std::string> written;
   bool terminal = isatty(STDERR_FILENO);
   std::vector<std::vector<double>> passMs(graph.executionOrder().size());
   std::vector<double> frameMs;
   auto start = std::chrono::steady_clock::now();
-  for (uint32_t f = 0; f < options.frames; ++f) {
+  StopOnSignal stop;
+  uint32_t completed = 0;
+  for (uint32_t f = 0; f < options.frames && !stop.signal(); ++f) {
     if (scene && options.animate) graph.setCamera(scene->cameraAt(float(f) / options.fps));
     graph.execute();
+    completed = f + 1;
     const auto& timings = graph.lastTimings();
     for (size_t i = 0; i < timings.size(); ++i) passMs[i].push_back(timings[i].ms);
     frameMs.push_back(graph.lastFrameMs());
     if (options.saveEvery && (f + 1) % options.saveEvery == 0) {
       for (const std::string& o : graph.outputs()) {
         Texture& t = graph.texture(o);
-        saveTexture(device, t, out / fileFor(o, t, f));
+        std::string name = fileFor(o, t, f);
+        saveTexture(device, t, out / name);
+        written.insert(name);
       }
     }
     if (terminal) {
@@ -165,23 +261,45 @@ int render(const CommonOptions& common, const RenderOptions& options) {
     }
   }
   if (terminal) std::fprintf(stderr, "\n");
+  const int signal = stop.signal();
+  if (signal) {
+    std::fprintf(stderr, "guidegraph: %s after frame %u of %u: writing the completed frames\n",
+                 signal == SIGINT ? "interrupted (SIGINT)" : "terminated (SIGTERM)", completed,
+                 options.frames);
+  }
+  const int exitCode = signal ? 128 + signal : 0;
+  if (completed == 0) return exitCode ? exitCode : 1;
   if (!options.onlyOutput.empty()) {
     saveTexture(device, graph.texture(options.onlyOutput), options.onlyOutputFile);
-    std::printf("reference of %s: %u spp at %ux%u on %s -> %s\n", options.scene.c_str(),
-                options.frames, width, height, device.name().c_str(),
-                options.onlyOutputFile.c_str());
-    return reportValidation(device);
+    std::printf("reference of %s: %u spp at %ux%u on %s -> %s\n", options.scene.c_str(), completed,
+                width, height, device.name().c_str(), options.onlyOutputFile.c_str());
+    int validation = reportValidation(device);
+    return exitCode ? exitCode : validation;
   }
   for (const std::string& o : graph.outputs()) {
     Texture& t = graph.texture(o);
-    saveTexture(device, t, out / fileFor(o, t, -1));
+    std::string name = fileFor(o, t, -1);
+    saveTexture(device, t, out / name);
+    written.insert(name);
   }
 
   Json timings;
+  timings["command"] = options.commandLine;
   timings["device"] = device.name();
   timings["graph"] = options.graph;
+  timings["scene"] = options.scene;
+  timings["seed"] = options.seed;
   timings["size"] = {width, height};
   timings["frames"] = options.frames;
+  timings["frames_completed"] = completed;
+  if (signal) timings["stopped_by"] = signal == SIGINT ? "SIGINT" : "SIGTERM";
+  timings["param_overrides"] = options.params;
+  Json params = Json::object();
+  for (const std::string& name : graph.executionOrder())
+    params[name] = graph.pass(name).params().values();
+  timings["params"] = params;
+  written.insert("timings.json");
+  timings["outputs"] = written;
   timings["frame_median_ms"] = median(frameMs);
   Json passes = Json::array();
   auto order = graph.executionOrder();
@@ -194,23 +312,43 @@ int render(const CommonOptions& common, const RenderOptions& options) {
          {"per_frame_ms", v}});
   }
   timings["passes"] = passes;
-  std::ofstream(out / "timings.json") << timings.dump(2) << "\n";
+  writeFileAtomically(out / "timings.json", timings.dump(2) + "\n");
+
+  // Files an earlier run left that this one did not rewrite: say so rather than mix them in.
+  std::vector<std::string> stale;
+  for (const std::string& name : before)
+    if (!written.count(name)) stale.push_back(name);
+  if (!stale.empty()) {
+    std::string list;
+    for (size_t i = 0; i < stale.size() && i < 10; ++i) list += (i ? ", " : "") + stale[i];
+    if (stale.size() > 10) list += ", ...";
+    std::fprintf(stderr,
+                 "guidegraph: warning: %zu file(s) in %s are from an earlier run, not this one "
+                 "(timings.json lists this run's outputs): %s\n",
+                 stale.size(), out.string().c_str(), list.c_str());
+  }
   std::printf("rendered %u frame(s) of %s at %ux%u on %s: %.3f ms median GPU frame -> %s\n",
-              options.frames, options.graph.c_str(), width, height, device.name().c_str(),
+              completed, options.graph.c_str(), width, height, device.name().c_str(),
               median(frameMs), out.string().c_str());
-  return reportValidation(device);
+  int validation = reportValidation(device);
+  return exitCode ? exitCode : validation;
 }
 
-int graph(const CommonOptions& common, const std::string& file, const std::string& size, bool dot) {
+int graph(const CommonOptions& common, const std::string& file, const std::string& size, bool dot,
+          const std::string& sceneFile) {
   auto [width, height] = parseSize(size);
   GraphDesc desc = GraphDesc::load(file);
   Device device(deviceOptions(common));
   PassRegistry registry;
   loadPlugins(registry, common);
   auto shaders = ShaderLibrary::createDefault();
+  std::unique_ptr<GpuScene> scene;
+  if (!sceneFile.empty())
+    scene = std::make_unique<GpuScene>(device, std::make_shared<const Scene>(loadScene(sceneFile)));
   GraphOptions options;
   options.width = width;
   options.height = height;
+  options.scene = scene.get();
   Graph graph(device, registry, *shaders, desc, options);
   if (dot) {
     std::fputs(graph.dot().c_str(), stdout);

@@ -28,6 +28,8 @@ struct RenderOptions {
   // reference: write only this graph output ("pass.port") to this file.
   std::string onlyOutput;
   std::string onlyOutputFile;
+  // The command as typed, recorded in timings.json.
+  std::string commandLine;
 };
 
 }  // namespace guidegraph::cli
@@ -96,7 +98,9 @@ FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& 
 
 int render(const CommonOptions& common, const RenderOptions& options);
 int bench(const CommonOptions& common, const BenchOptions& options);
-int graph(const CommonOptions& common, const std::string& file, const std::string& size, bool dot);
+// `scene`: optional; graphs with a GBuffer need one to compile.
+int graph(const CommonOptions& common, const std::string& file, const std::string& size, bool dot,
+          const std::string& scene = "");
 int passes(const CommonOptions& common, bool markdown);
 
 }  // namespace guidegraph::cli

@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <filesystem>
@@ -13,6 +15,49 @@
 #include "compare.h"
 #include "flicker_bench.h"
 #include "guidegraph/error.h"
+
+namespace {
+
+// --frames, --spp: a whole number; the message says so instead of CLI11's double range.
+const CLI::Validator kCount(
+    [](std::string& text) -> std::string {
+      bool digits = !text.empty() && text.size() <= 10 &&
+                    text.find_first_not_of("0123456789") == std::string::npos;
+      if (!digits || std::stoull(text) < 1 || std::stoull(text) > 2147483647ull)
+        return "expected a whole number from 1 to 2147483647, got '" + text + "'";
+      return "";
+    },
+    "INT in [1, 2147483647]");
+
+const CLI::Validator kPositive(
+    [](std::string& text) -> std::string {
+      try {
+        size_t used = 0;
+        double v = std::stod(text, &used);
+        if (used == text.size() && std::isfinite(v) && v > 0.0 && v <= 1e6) return "";
+      } catch (const std::exception&) {
+      }
+      return "expected a number in (0, 1e6], got '" + text + "'";
+    },
+    "NUMBER > 0");
+
+// Levenshtein distance, for "did you mean" on a mistyped command.
+size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] != b[j - 1])});
+      diagonal = up;
+    }
+  }
+  return row[b.size()];
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace guidegraph::cli;
@@ -34,8 +79,8 @@ int main(int argc, char** argv) {
   renderCmd->add_option("--scene", render.scene, "scene: .scene.json, .gltf or .glb");
   renderCmd->add_flag("--animate", render.animate, "move the camera along the scene's camera path");
   renderCmd->add_option("--fps", render.fps, "frames per second of scene time with --animate")
-      ->check(CLI::PositiveNumber);
-  renderCmd->add_option("--frames", render.frames, "frames to render")->check(CLI::PositiveNumber);
+      ->check(kPositive);
+  renderCmd->add_option("--frames", render.frames, "frames to render")->check(kCount);
   renderCmd->add_option("--size", render.size, "image size WxH");
   renderCmd->add_option("--seed", render.seed, "random seed");
   renderCmd->add_option("--out", render.out, "output folder");
@@ -49,7 +94,7 @@ int main(int argc, char** argv) {
   addCommon(referenceCmd);
   referenceCmd->add_option("--scene", reference.scene, "scene file")->required();
   referenceCmd->add_option("--spp", reference.frames, "samples per pixel (frames accumulated)")
-      ->check(CLI::PositiveNumber);
+      ->check(kCount);
   referenceCmd->add_option("--size", reference.size, "image size WxH");
   referenceCmd->add_option("--seed", reference.seed, "random seed");
   referenceCmd->add_option("--param", reference.params, "override pass.name=value; repeatable");
@@ -64,7 +109,7 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--sizes", bench.sizes, "comma-separated WxH sizes");
   benchCmd->add_option("--warmup", bench.warmup, "untimed frames first");
   benchCmd->add_option("--frames", bench.frames, "timed frames (the median is reported)")
-      ->check(CLI::PositiveNumber);
+      ->check(kCount);
   benchCmd->add_option("--out", bench.out, "output path without extension (.md, .csv)");
   benchCmd->add_flag("!--no-guiding", bench.guiding, "skip timing graphs/pg.json against pt.json");
 
@@ -100,8 +145,7 @@ int main(int argc, char** argv) {
   flickerCmd->add_option("--graphs", flicker.graphs, "comma-separated graphs (names in graphs/)");
   flickerCmd->add_option("--scenes", flicker.scenes, "comma-separated scene names");
   flickerCmd->add_option("--size", flicker.size, "image size WxH");
-  flickerCmd->add_option("--frames", flicker.frames, "frames per graph")
-      ->check(CLI::PositiveNumber);
+  flickerCmd->add_option("--frames", flicker.frames, "frames per graph")->check(kCount);
   flickerCmd->add_option("--reference-spp", flicker.referenceSpp, "samples of the references");
   flickerCmd->add_option("--out", flicker.out, "folder for flicker.md, .csv and .png");
 
@@ -112,6 +156,9 @@ int main(int argc, char** argv) {
   graphCmd->add_option("graph", graphFile, "graph JSON file")->required();
   graphCmd->add_option("--size", graphSize, "frame size WxH used for memory figures");
   graphCmd->add_flag("--dot", dot, "print Graphviz DOT instead");
+  std::string graphScene;
+  graphCmd->add_option("--scene", graphScene,
+                       "scene to compile against (graphs with a GBuffer need one)");
 
   // `guidegraph view ...` runs guidegraph-view (docs/viewer.md) from the same folder.
   CLI::App* viewCmd = app.add_subcommand(
@@ -123,11 +170,30 @@ int main(int argc, char** argv) {
   addCommon(passesCmd);
   passesCmd->add_flag("--markdown", markdown, "print the Markdown pass reference");
 
+  // A mistyped command: name it and the closest one, rather than CLI11's generic message.
+  std::string names, closest;
+  size_t best = ~size_t(0);
+  for (const CLI::App* cmd : app.get_subcommands([](CLI::App*) { return true; })) {
+    names += (names.empty() ? "" : ", ") + cmd->get_name();
+    if (argc > 1) {
+      size_t d = editDistance(argv[1], cmd->get_name());
+      if (d < best) best = d, closest = cmd->get_name();
+    }
+  }
+  if (argc > 1 && argv[1][0] != '-' && best != 0) {
+    std::string typed = argv[1];
+    std::fprintf(stderr, "guidegraph: unknown command '%s'%s (commands: %s)\n", typed.c_str(),
+                 best <= 2 ? (", did you mean '" + closest + "'?").c_str() : "", names.c_str());
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
+  std::string commandLine = "guidegraph";
+  for (int i = 1; i < argc; ++i) commandLine += " " + std::string(argv[i]);
+  render.commandLine = reference.commandLine = commandLine;
   try {
     if (*renderCmd) return guidegraph::cli::render(common, render);
     if (*referenceCmd) {
@@ -149,7 +215,7 @@ int main(int argc, char** argv) {
     if (*qualityCmd) return guidegraph::cli::benchQuality(common, qualitySpec, qualityOut);
     if (*ceilingCmd) return guidegraph::cli::benchCeiling(common, ceilingSpec, ceilingOut);
     if (*flickerCmd) return guidegraph::cli::benchFlicker(common, flicker);
-    if (*graphCmd) return guidegraph::cli::graph(common, graphFile, graphSize, dot);
+    if (*graphCmd) return guidegraph::cli::graph(common, graphFile, graphSize, dot, graphScene);
     if (*passesCmd) return guidegraph::cli::passes(common, markdown);
     if (*viewCmd) {
       std::error_code ec;

@@ -57,8 +57,9 @@ TEST(Errors, MalformedSceneJson) {
   TempDir dir;
   writeFile(dir / "bad.scene.json", "{ \"gltf\": \"x.gltf\", ");
   std::string msg = errorOf([&] { loadScene(dir / "bad.scene.json"); });
-  EXPECT_THAT(msg, HasSubstr("bad.scene.json: malformed JSON: "));
-  EXPECT_THAT(msg, HasSubstr("line 1"));
+  // FILE:LINE:COLUMN, as for graph files: the error is at the end of input, line 1.
+  EXPECT_THAT(msg, HasSubstr("bad.scene.json:1:"));
+  EXPECT_THAT(msg, HasSubstr("JSON syntax error"));
 }
 
 TEST(Errors, MissingTextureUri) {

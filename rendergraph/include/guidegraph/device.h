@@ -22,6 +22,8 @@ struct DeviceOptions {
   // physical-device list. Empty means: the GUIDEGRAPH_DEVICE environment variable, else auto.
   // Ignored when the device is adopted from a host (ExternalDevice).
   std::string selection;
+  // What errors call `selection` (the CLI says "--device"); empty: "DeviceOptions::selection".
+  std::string selectionName;
   // Frames a host may have in flight on the GPU. Graph::record() for frame N reuses the
   // per-frame state (descriptor sets, timestamp queries) of frame N - framesInFlight, which
   // must have completed. Graph::execute() waits for each frame and works with any value.
@@ -103,6 +105,13 @@ class Device {
   uint32_t framesInFlight() const { return framesInFlight_; }
 
   uint32_t findMemoryType(uint32_t typeBits, VkMemoryPropertyFlags flags) const;
+  // The largest single allocation the device allows (maxMemoryAllocationSize).
+  uint64_t maxAllocationBytes() const { return maxAllocationBytes_; }
+  // Throws Error when `bytes` in one allocation of a type in `typeBits` with `flags` cannot
+  // succeed: over maxMemoryAllocationSize or over the size of the type's heap. `what` names
+  // the allocation.
+  void checkAllocation(uint64_t bytes, uint32_t typeBits, VkMemoryPropertyFlags flags,
+                       const std::string& what) const;
   // `deviceAddress`: the memory backs buffers whose address shaders read
   // (VK_BUFFER_USAGE_SHADER_DEVICE_ADDRESS_BIT).
   VkDeviceMemory allocate(const VkMemoryRequirements& requirements, VkMemoryPropertyFlags flags,
@@ -126,7 +135,8 @@ class Device {
                                            VkDebugUtilsMessageTypeFlagsEXT types,
                                            const VkDebugUtilsMessengerCallbackDataEXT* data,
                                            void* user);
-  void pickPhysicalDevice(const std::string& selection);
+  // `label` is how messages name where the selection came from.
+  void pickPhysicalDevice(const std::string& selection, const std::string& label);
   VkDebugUtilsMessengerCreateInfoEXT messengerCreateInfo();
   void createMessenger();
   void queryPhysicalDevice();  // properties, memory, the queue family's timestamps
@@ -137,6 +147,7 @@ class Device {
   VkPhysicalDevice physicalDevice_ = VK_NULL_HANDLE;
   VkPhysicalDeviceProperties properties_{};
   VkPhysicalDeviceMemoryProperties memoryProperties_{};
+  uint64_t maxAllocationBytes_ = ~uint64_t(0);
   VkDevice device_ = VK_NULL_HANDLE;
   VkQueue queue_ = VK_NULL_HANDLE;
   uint32_t queueFamily_ = 0;

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "guidegraph/image_io.h"
 #include "guidegraph/scene.h"
 #include "internal.h"
 
@@ -16,8 +17,7 @@ EnvironmentMap loadEnvironmentMap(const std::filesystem::path& path) {
   auto input = OIIO::ImageInput::open(path.string());
   if (!input) throw Error(label + ": cannot read environment map: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = input->spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
-    throw Error(label + ": environment map has no pixels");
+  checkImageSize(label + ": environment map", spec.width, spec.height, spec.nchannels);
 
   int channels = std::min(spec.nchannels, 3);
   size_t pixelCount = static_cast<size_t>(spec.width) * spec.height;

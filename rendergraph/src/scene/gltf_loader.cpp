@@ -7,16 +7,25 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
+#include <iterator>
 #include <map>
 #include <set>
 
+#include "../json_text.h"
 #include "guidegraph/scene.h"
 #include "internal.h"
 
 namespace guidegraph {
 namespace {
+
+using Json = nlohmann::json;
+
+// Elements of an accessor without a buffer view (zeros, maybe sparse) are allocated from the
+// claimed count alone, so that count is bounded; with a buffer view its bytes bound it.
+constexpr size_t kMaxAccessorCount = size_t(1) << 28;
 
 // Extensions whose absence from this loader would change what the file means.
 const std::set<std::string> kSupportedRequiredExtensions = {
@@ -461,6 +470,9 @@ class GltfImporter {
                       size_t byteStride, const std::string& where) const {
     AccessorView view;
     view.count = count;
+    if (count > kMaxAccessorCount)
+      fail(where, std::to_string(count) + " elements, more than the " +
+                      std::to_string(kMaxAccessorCount) + " an accessor may have");
     if (bufferViewIndex < 0) return view;
     if (bufferViewIndex >= static_cast<int>(model_.bufferViews.size()))
       fail(where, "buffer view " + std::to_string(bufferViewIndex) + " does not exist");
@@ -468,13 +480,16 @@ class GltfImporter {
     if (bv.buffer < 0 || bv.buffer >= static_cast<int>(model_.buffers.size()))
       fail(where, "buffer " + std::to_string(bv.buffer) + " does not exist");
     const tinygltf::Buffer& buffer = model_.buffers[bv.buffer];
-    if (bv.byteOffset + bv.byteLength > buffer.data.size())
+    if (bv.byteLength > buffer.data.size() || bv.byteOffset > buffer.data.size() - bv.byteLength)
       fail(where, "buffer view " + std::to_string(bufferViewIndex) +
                       " runs past the end of buffer " + std::to_string(bv.buffer) + " (" +
                       std::to_string(buffer.data.size()) + " bytes loaded)");
     view.stride = byteStride != 0 ? byteStride : elementSize;
-    size_t needed = count == 0 ? 0 : byteOffset + view.stride * (count - 1) + elementSize;
-    if (needed > bv.byteLength)
+    // Compared without overflow: byteOffset and count come from the file.
+    bool fits =
+        count == 0 || (byteOffset <= bv.byteLength && elementSize <= bv.byteLength - byteOffset &&
+                       (count - 1) <= (bv.byteLength - byteOffset - elementSize) / view.stride);
+    if (!fits)
       fail(where, "data runs past the end of buffer view " + std::to_string(bufferViewIndex));
     view.data = buffer.data.data() + bv.byteOffset + byteOffset;
     return view;
@@ -665,7 +680,12 @@ class GltfImporter {
     if (image.image.empty() && external) {
       // tinygltf only warns about missing external images; for us a missing texture is fatal.
       std::filesystem::path file = path_.parent_path() / image.uri;
-      throw Error(where + ".uri: texture file not found: " + file.string());
+      std::error_code ec;
+      if (!std::filesystem::exists(file, ec))
+        throw Error(where + ".uri: texture file not found: " + file.string());
+      if (std::filesystem::is_regular_file(file, ec) && std::filesystem::file_size(file, ec) == 0)
+        throw Error(where + ".uri: texture file is empty (0 bytes): " + file.string());
+      throw Error(where + ".uri: cannot read texture file: " + file.string());
     }
     std::string hint = external ? image.uri : image.mimeType;
     return detail::decodeImageRgba8(image.image, hint, where);
@@ -679,6 +699,75 @@ class GltfImporter {
   std::optional<uint32_t> defaultMaterial_;
 };
 
+// The JSON part of a .gltf or .glb file; empty when a .glb header is malformed (tinygltf
+// then says what is wrong).
+std::string gltfJson(const std::string& bytes, bool binary) {
+  if (!binary) return bytes;
+  auto u32 = [&](size_t at) {
+    uint32_t v;
+    std::memcpy(&v, bytes.data() + at, sizeof v);
+    return v;
+  };
+  if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0) return {};
+  uint32_t length = u32(12), type = u32(16);
+  if (type != 0x4E4F534Au || length > bytes.size() - 20) return {};  // "JSON"
+  return bytes.substr(20, length);
+}
+
+// Checks before tinygltf sees the file: its parser recurses into nested values (deep
+// `extras` overflow the stack), and it stores negative indices as "absent" (-1), so a
+// negative index would silently mean something else.
+void precheckGltfJson(const std::string& text, const std::string& label) {
+  detail::checkJsonNesting(text, label);
+  Json doc = Json::parse(text, nullptr, false);
+  if (!doc.is_object()) return;  // tinygltf reports syntax errors with its own wording
+  auto index = [&](const Json& object, const std::string& path, const char* key) {
+    auto it = object.find(key);
+    if (it == object.end()) return;
+    if (!it->is_number_integer() || it->get<int64_t>() < 0 ||
+        it->get<int64_t>() > int64_t(INT32_MAX))
+      throw Error(label + ": " + path + "." + key +
+                  ": expected a non-negative integer index, got " + it->dump());
+  };
+  auto each = [&](const char* array, auto&& check) {
+    auto it = doc.find(array);
+    if (it == doc.end() || !it->is_array()) return;
+    for (size_t i = 0; i < it->size(); ++i) {
+      const Json& element = (*it)[i];
+      if (element.is_object()) check(element, std::string(array) + "[" + std::to_string(i) + "]");
+    }
+  };
+  index(doc, "(top level)", "scene");
+  each("meshes", [&](const Json& mesh, const std::string& path) {
+    auto prims = mesh.find("primitives");
+    if (prims == mesh.end() || !prims->is_array()) return;
+    for (size_t p = 0; p < prims->size(); ++p) {
+      const Json& prim = (*prims)[p];
+      if (!prim.is_object()) continue;
+      std::string where = path + ".primitives[" + std::to_string(p) + "]";
+      index(prim, where, "indices");
+      index(prim, where, "material");
+      if (auto a = prim.find("attributes"); a != prim.end() && a->is_object())
+        for (const auto& [name, value] : a->items()) index(*a, where + ".attributes", name.c_str());
+    }
+  });
+  each("nodes", [&](const Json& node, const std::string& path) {
+    for (const char* key : {"mesh", "camera", "skin"}) index(node, path, key);
+  });
+  each("accessors", [&](const Json& acc, const std::string& path) {
+    if (auto c = acc.find("count");
+        c != acc.end() && c->is_number_unsigned() && c->get<uint64_t>() > kMaxAccessorCount)
+      throw Error(label + ": " + path + ".count: " + c->dump() + " elements, more than the " +
+                  std::to_string(kMaxAccessorCount) + " an accessor may have");
+    for (const char* key : {"bufferView", "byteOffset", "count"}) index(acc, path, key);
+  });
+  each("bufferViews",
+       [&](const Json& view, const std::string& path) { index(view, path, "buffer"); });
+  each("textures", [&](const Json& texture, const std::string& path) {
+    for (const char* key : {"source", "sampler"}) index(texture, path, key);
+  });
+}
+
 }  // namespace
 
 Scene loadGltf(const std::filesystem::path& path, const LoadOptions& options) {
@@ -689,6 +778,14 @@ Scene loadGltf(const std::filesystem::path& path, const LoadOptions& options) {
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   if (ext != ".gltf" && ext != ".glb") throw Error(label + ": expected a .gltf or .glb file");
+
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw Error(label + ": cannot open file");
+    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  precheckGltfJson(gltfJson(bytes, ext == ".glb"), label);
 
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&keepEncodedImage, nullptr);

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "../json_text.h"
 #include "guidegraph/scene.h"
 #include "internal.h"
 
@@ -42,7 +43,11 @@ class JsonReader {
   }
 
   float number(const Json& j, const std::string& path) const {
-    if (!j.is_number() || !std::isfinite(j.get<double>())) fail(path, "expected a number");
+    if (!j.is_number()) fail(path, "expected a number");
+    // Checked as the float it is stored in: 1e39 would become infinity.
+    if (!detail::isFloatValue(j))
+      fail(path,
+           "expected a number within float range (magnitude at most 3.4e38), got " + j.dump());
     return j.get<float>();
   }
 
@@ -68,11 +73,18 @@ class JsonReader {
     bool lengthOk = j.is_array() && (j.size() == count || (count2 && j.size() == count2));
     bool allNumbers = lengthOk;
     if (lengthOk)
-      for (const Json& e : j) allNumbers &= e.is_number() && std::isfinite(e.get<double>());
+      for (const Json& e : j) allNumbers &= e.is_number();
     if (!allNumbers) {
       std::string n = std::to_string(count) + (count2 ? " or " + std::to_string(count2) : "");
       fail(path, "expected an array of " + n + " numbers");
     }
+    // Checked as the floats they are stored in: 1e39 would become infinity.
+    for (size_t i = 0; i < j.size(); ++i)
+      if (!detail::isFloatValue(j[i]))
+        fail(index(path, i),
+             "expected a number within float range (magnitude at most 3.4e38), "
+             "got " +
+                 j[i].dump());
     std::vector<float> v;
     for (const Json& e : j) v.push_back(e.get<float>());
     return v;
@@ -93,7 +105,18 @@ class JsonReader {
     glm::vec3 v = vec3(j, path);
     float len = glm::length(v);
     if (!(len > 0.0f)) fail(path, "expected a non-zero vector");
+    if (!std::isfinite(len)) fail(path, "expected a vector whose length fits a float");
     return v / len;
+  }
+
+  // A camera or camera-path key: the view direction must exist and be finite, the same rule
+  // for both.
+  void checkView(const glm::vec3& position, const glm::vec3& target, const std::string& targetPath,
+                 const std::string& positionPath) const {
+    float distance = glm::length(target - position);
+    if (!(distance > 0.0f)) fail(targetPath, "expected a point different from " + positionPath);
+    if (!std::isfinite(distance))
+      fail(targetPath, "expected a point whose distance to " + positionPath + " fits a float");
   }
 
   const Json& required(const Json& object, const std::string& path, const char* key) const {
@@ -126,11 +149,8 @@ Json parseJsonFile(const std::filesystem::path& path) {
   if (!in) throw Error(label + ": cannot open file");
   std::stringstream text;
   text << in.rdbuf();
-  try {
-    return Json::parse(text.str());
-  } catch (const Json::parse_error& e) {
-    throw Error(label + ": malformed JSON: " + e.what());
-  }
+  // Nesting limit, duplicate keys, syntax and number range: errors name the file and where.
+  return detail::parseStrictJson<Json>(text.str(), label);
 }
 
 // Materials an override applies to: by "index", by "name", or all with name "*".
@@ -247,8 +267,7 @@ Camera readCamera(const JsonReader& r, const Json& j, Camera camera) {
   camera.name = "scene description";
   camera.position = r.vec3(r.required(j, path, "position"), "camera.position");
   camera.target = r.vec3(r.required(j, path, "target"), "camera.target");
-  if (camera.position == camera.target)
-    r.fail("camera.target", "expected a point different from camera.position");
+  r.checkView(camera.position, camera.target, "camera.target", "camera.position");
   camera.up = j.contains("up") ? r.unitVec3(j["up"], "camera.up") : glm::vec3(0.0f, 1.0f, 0.0f);
   if (j.contains("verticalFovDegrees"))
     camera.verticalFovDegrees =
@@ -269,6 +288,7 @@ CameraPath readCameraPath(const JsonReader& r, const Json& j) {
     key.time = r.number(r.required(k, p, "time"), r.join(p, "time"));
     key.position = r.vec3(r.required(k, p, "position"), r.join(p, "position"));
     key.target = r.vec3(r.required(k, p, "target"), r.join(p, "target"));
+    r.checkView(key.position, key.target, r.join(p, "target"), r.join(p, "position"));
     if (!cameraPath.keyframes.empty() && key.time < cameraPath.keyframes.back().time)
       r.fail(r.join(p, "time"), "expected keyframe times in non-decreasing order");
     cameraPath.keyframes.push_back(key);

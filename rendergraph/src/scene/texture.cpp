@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "guidegraph/image_io.h"
 #include "guidegraph/scene.h"
 #include "internal.h"
 
@@ -73,8 +74,7 @@ DecodedImage decodeImageRgba8(std::span<const uint8_t> encoded, const std::strin
   OIIO::ImageSpec spec;
   if (!input->set_ioproxy(&reader) || !input->open("embedded." + format, spec, config))
     throw Error(what + ": cannot decode image: " + input->geterror());
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
-    throw Error(what + ": image has no pixels");
+  checkImageSize(what, spec.width, spec.height, spec.nchannels);
   int channels = std::min(spec.nchannels, 4);
   size_t pixelCount = static_cast<size_t>(spec.width) * spec.height;
   std::vector<uint8_t> pixels(pixelCount * channels);
