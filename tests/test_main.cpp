@@ -18,9 +18,29 @@ std::filesystem::path sourceDir() {
   return GUIDEGRAPH_TEST_SOURCE_DIR;
 }
 
+namespace {
+
+// This process's folder under the system temp folder; every tempDir() is inside it.
+std::filesystem::path processTempDir() {
+  return std::filesystem::temp_directory_path() / ("guidegraph-test-" + std::to_string(::getpid()));
+}
+
+// Removes the process's temp folder after the last test, so a run leaves nothing behind.
+class RemoveTempDirs : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    std::filesystem::remove_all(processTempDir(), ec);
+  }
+};
+
+[[maybe_unused]] ::testing::Environment* const kRemoveTempDirs =
+    ::testing::AddGlobalTestEnvironment(new RemoveTempDirs);
+
+}  // namespace
+
 std::filesystem::path tempDir(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() /
-             ("guidegraph-test-" + std::to_string(::getpid())) / name;
+  auto dir = processTempDir() / name;
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
