@@ -12,7 +12,7 @@ namespace guidegraph {
 
 EnvironmentMap loadEnvironmentMap(const std::filesystem::path& path) {
   const std::string label = detail::fileLabel(path);
-  if (!std::filesystem::is_regular_file(path)) throw Error(label + ": file not found");
+  if (!detail::isRegularFile(path)) throw Error(label + ": file not found");
 
   auto input = OIIO::ImageInput::open(path.string());
   if (!input) throw Error(label + ": cannot read environment map: " + OIIO::geterror());

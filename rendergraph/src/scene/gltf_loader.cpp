@@ -772,7 +772,7 @@ void precheckGltfJson(const std::string& text, const std::string& label) {
 
 Scene loadGltf(const std::filesystem::path& path, const LoadOptions& options) {
   const std::string label = detail::fileLabel(path);
-  if (!std::filesystem::is_regular_file(path)) throw Error(label + ": file not found");
+  if (!detail::isRegularFile(path)) throw Error(label + ": file not found");
 
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),

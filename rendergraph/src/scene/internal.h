@@ -23,6 +23,13 @@ struct DecodedImage {
 DecodedImage decodeImageRgba8(std::span<const uint8_t> encoded, const std::string& formatHint,
                               const std::string& what);
 
+// is_regular_file without exceptions: a name too long or unreadable is "not a file" (the
+// caller's message names it), never a raw filesystem_error.
+inline bool isRegularFile(const std::filesystem::path& path) {
+  std::error_code ec;
+  return std::filesystem::is_regular_file(path, ec);
+}
+
 // Prefix for messages about a file: its path as the caller spelled it.
 inline std::string fileLabel(const std::filesystem::path& path) {
   return path.string();

@@ -144,7 +144,7 @@ class JsonReader {
 
 Json parseJsonFile(const std::filesystem::path& path) {
   const std::string label = detail::fileLabel(path);
-  if (!std::filesystem::is_regular_file(path)) throw Error(label + ": file not found");
+  if (!detail::isRegularFile(path)) throw Error(label + ": file not found");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw Error(label + ": cannot open file");
   std::stringstream text;
@@ -248,8 +248,7 @@ EnvironmentMap readEnvironment(const JsonReader& r, const Json& j, const std::fi
   r.expectObject(j, path);
   r.expectOnlyFields(j, path, {"path", "intensity", "rotationDegrees"});
   std::filesystem::path file = dir / r.string(r.required(j, path, "path"), "environment.path");
-  if (!std::filesystem::is_regular_file(file))
-    r.fail("environment.path", "file not found: " + file.string());
+  if (!detail::isRegularFile(file)) r.fail("environment.path", "file not found: " + file.string());
   EnvironmentMap env;
   if (options.loadEnvironmentMap) env = loadEnvironmentMap(file);
   env.path = file;
@@ -313,8 +312,7 @@ Scene loadSceneDescription(const std::filesystem::path& path, const LoadOptions&
   if (gltfIt == doc.end() || !gltfIt->is_string())
     r.fail("gltf", "expected a string (path of a .gltf or .glb file, relative to this file)");
   std::filesystem::path gltfPath = dir / gltfIt->get<std::string>();
-  if (!std::filesystem::is_regular_file(gltfPath))
-    r.fail("gltf", "file not found: " + gltfPath.string());
+  if (!detail::isRegularFile(gltfPath)) r.fail("gltf", "file not found: " + gltfPath.string());
 
   Scene scene = loadGltf(gltfPath, options);
   scene.sourcePath = path;
