@@ -9,6 +9,8 @@ Device& sharedDevice() {
   static Device device([] {
     DeviceOptions options;
     options.validation = true;
+    // Hazards (a missing or too weak barrier) are validation messages, so they fail tests.
+    options.synchronizationValidation = true;
     return options;
   }());
   return device;

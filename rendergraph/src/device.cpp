@@ -194,6 +194,15 @@ Device::Device(const DeviceOptions& options)
   instanceInfo.ppEnabledExtensionNames = extensions.data();
   // Also catch messages from instance creation itself.
   if (validation_) instanceInfo.pNext = &messengerInfo;
+  VkValidationFeatureEnableEXT syncValidation =
+      VK_VALIDATION_FEATURE_ENABLE_SYNCHRONIZATION_VALIDATION_EXT;
+  VkValidationFeaturesEXT validationFeatures{VK_STRUCTURE_TYPE_VALIDATION_FEATURES_EXT};
+  validationFeatures.enabledValidationFeatureCount = 1;
+  validationFeatures.pEnabledValidationFeatures = &syncValidation;
+  if (validation_ && options.synchronizationValidation) {
+    validationFeatures.pNext = instanceInfo.pNext;
+    instanceInfo.pNext = &validationFeatures;
+  }
   vkCheck(vkCreateInstance(&instanceInfo, nullptr, &instance_), "vkCreateInstance");
 
   if (validation_) createMessenger();

@@ -51,6 +51,7 @@ void loadPlugins(PassRegistry& registry, const CommonOptions& common) {
 DeviceOptions deviceOptions(const CommonOptions& common) {
   DeviceOptions options;
   options.validation = common.validate;
+  options.synchronizationValidation = common.validate;
   options.selection = common.device;
   options.selectionName = "--device";
   return options;

@@ -18,6 +18,9 @@ namespace guidegraph {
 struct DeviceOptions {
   // Enable VK_LAYER_KHRONOS_validation and count every message it emits.
   bool validation = false;
+  // With `validation`: also the layer's synchronization validation (hazards between commands
+  // without a barrier are messages too). Slower; the tests and `--validate` turn it on.
+  bool synchronizationValidation = false;
   // "auto" (a real GPU if present, else lavapipe), "lavapipe", "gpu" or an index into the
   // physical-device list. Empty means: the GUIDEGRAPH_DEVICE environment variable, else auto.
   // Ignored when the device is adopted from a host (ExternalDevice).
