@@ -106,6 +106,31 @@ const char* kAccumulated = R"({
   "outputs": ["accumulate.output", "gbuffer.posW", "trace.color"]
 })";
 
+// kAccumulated with other GuidedPathTrace parameters.
+std::string accumulatedWith(const std::string& traceParams) {
+  std::string json = kAccumulated;
+  const std::string from = R"({ "maxBounces": 6 })";
+  json.replace(json.find(from), from.size(), traceParams);
+  return json;
+}
+
+// Inside a closed diffuse sphere of albedo rho whose every triangle emits Le: each bounce
+// adds Le times rho^k, so deep paths carry much of the image.
+Scene insideEmissiveSphere(float rho, float emission) {
+  Scene s = sphereScene(glm::vec3(rho));
+  // Turn it inside out: reverse winding, normals pointing to the centre.
+  for (size_t t = 0; t + 2 < s.indices.size(); t += 3)
+    std::swap(s.indices[t + 1], s.indices[t + 2]);
+  for (Vertex& v : s.vertices) v.normal = -v.normal;
+  s.materials[0].emissiveFactor = glm::vec3(emission);
+  s.materials[0].doubleSided = true;
+  s.emissiveTriangles = findEmissiveTriangles(s);
+  s.camera.position = {0.0f, 0.0f, 0.0f};
+  s.camera.target = {0.0f, 0.0f, 1.0f};
+  s.camera.verticalFovDegrees = 60.0f;
+  return s;
+}
+
 class PathTrace : public GraphTest {
  protected:
   // Mean colour over the pixels where geometry was hit, after `frames` accumulated frames.
@@ -115,13 +140,13 @@ class PathTrace : public GraphTest {
     std::vector<float> image;
     std::vector<float> posW;
   };
-  Result render(GpuScene& scene, uint32_t frames, uint32_t size = 32, uint32_t seed = 0) {
+  Result render(GpuScene& scene, uint32_t frames, uint32_t size = 32, uint32_t seed = 0,
+                const std::string& json = kAccumulated) {
     GraphOptions options;
     options.width = options.height = size;
     options.scene = &scene;
     options.seed = seed;
-    Graph graph(device, registry, *shaders, GraphDesc::parse(kAccumulated, "accumulated.json"),
-                options);
+    Graph graph(device, registry, *shaders, GraphDesc::parse(json, "accumulated.json"), options);
     for (uint32_t f = 0; f < frames; ++f) graph.execute();
     Result r;
     r.image = readTexture(device, graph.texture("accumulate.output"));
@@ -233,6 +258,27 @@ TEST_F(PathTrace, DiffusePlaneUnderTheSunIsRhoOverPiTimesIrradiance) {
   double solidAngle = 2.0 * std::numbers::pi * (1.0 - std::cos(halfAngle));
   double expected = 0.6 / std::numbers::pi * 1000.0 * solidAngle * double(sun.direction.y);
   EXPECT_NEAR(r.mean.x, expected, expected * 0.01);
+}
+
+// Russian roulette from the first bounce on, over many bounces, against no roulette: the
+// same mean within the noise (a survivor must carry 1 / P(survive)), and both the closed
+// form Le * sum_k rho^k of the emissive sphere.
+TEST_F(PathTrace, DeepPathRouletteIsUnbiased) {
+  constexpr float kRho = 0.8f, kLe = 0.25f;
+  constexpr int kBounces = 24;
+  GpuScene scene(device, std::make_shared<const Scene>(insideEmissiveSphere(kRho, kLe)));
+  auto mean = [&](int rouletteDepth, uint32_t seed) {
+    std::string params = R"({ "maxBounces": )" + std::to_string(kBounces) +
+                         R"(, "rouletteDepth": )" + std::to_string(rouletteDepth) + " }";
+    return render(scene, 96, 24, seed, accumulatedWith(params)).mean;
+  };
+  glm::dvec3 roulette = mean(1, 11), full = mean(64, 12);
+  double expected = 0.0;
+  for (int k = 0; k <= kBounces; ++k) expected += kLe * std::pow(kRho, k);
+  for (int c = 0; c < 3; ++c) {
+    EXPECT_NEAR(full[c], expected, 0.03 * expected) << "channel " << c;
+    EXPECT_NEAR(roulette[c], full[c], 0.03 * full[c]) << "channel " << c;
+  }
 }
 
 TEST_F(PathTrace, ErrorFallsAsOneOverN) {

@@ -139,6 +139,37 @@ TEST_F(Svgf, ConstantInputStaysConstant) {
   EXPECT_EQ(variance[2], 6.0f);
 }
 
+// One bright pixel on a flat, evenly lit plane: after the 5 à-trous iterations its light has
+// spread as far as the dilated kernels reach (2 * (1 + 2 + 4 + 8 + 16) = 62 pixels, plus the
+// variance estimate's 3), and no further. A step size that does not double (or a wrong
+// iteration count) changes the footprint, even where the mean image barely moves.
+TEST_F(Svgf, SingleBrightPixelSpreadsAsFarAsTheDilatedKernelsReach) {
+  constexpr uint32_t kSize = 160, kCentre = 80;
+  Inputs in(kSize, kSize);
+  in.set("diffuseIllumination", kCentre, kCentre, {1000.0f, 1000.0f, 1000.0f, 1.0f});
+  auto graph = synthetic(kSize, kSize, R"({"phiColor": 1e9, "iterations": 5})");
+  std::vector<float> out = frame(*graph, in);
+  auto at = [&](uint32_t x, uint32_t y) { return out[(size_t(y) * kSize + x) * 4]; };
+  // The farthest lit pixel along the centre row and column, each way.
+  auto reach = [&](int dx, int dy) {
+    int r = 0;
+    for (int d = 1; d < int(kCentre); ++d) {
+      if (at(uint32_t(int(kCentre) + d * dx), uint32_t(int(kCentre) + d * dy)) > 0.0f) r = d;
+    }
+    return r;
+  };
+  for (auto [dx, dy] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+    int r = reach(dx, dy);
+    EXPECT_GE(r, 62) << "direction " << dx << "," << dy;
+    EXPECT_LE(r, 65) << "direction " << dx << "," << dy;
+  }
+  // Four iterations reach 30 + 3 pixels only.
+  graph = synthetic(kSize, kSize, R"({"phiColor": 1e9, "iterations": 4})");
+  out = frame(*graph, in);
+  EXPECT_LE(reach(1, 0), 33);
+  EXPECT_GE(reach(1, 0), 30);
+}
+
 // Left half lit (1), right half dark (0), with an edge in depth or normal between them. The
 // luminance edge-stopping is switched off (huge phiColor), so only the geometric edge may
 // keep the halves apart; without the edge the same image is blurred.
