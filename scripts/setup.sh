@@ -9,6 +9,7 @@ packages=(
   libglfw3-dev libtinygltf-dev nlohmann-json3-dev libopenexr-dev libopenimageio-dev
   libglm-dev libgtest-dev libgmock-dev libcli11-dev
   libimgui-dev xvfb xauth
+  clang libclang-rt-14-dev
 )
 
 missing=()

@@ -28,6 +28,7 @@ add_executable(guidegraph_tests
   scene/test_util.cpp
   embed_test.cpp
   reliability_test.cpp
+  fuzz_regressions_test.cpp
   ceiling_fit_test.cpp
 )
 target_link_libraries(guidegraph_tests PRIVATE guidegraph guidegraph_passes guidegraph_cli_lib GTest::gmock GTest::gtest_main)
