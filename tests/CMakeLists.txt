@@ -27,6 +27,9 @@ add_executable(guidegraph_tests
   scene/real_scene_tests.cpp
   scene/test_util.cpp
   embed_test.cpp
+  mixture_train_window_test.cpp
+  reproject_pass_test.cpp
+  guided_bias_test.cpp
   reliability_test.cpp
   fuzz_regressions_test.cpp
   ceiling_fit_test.cpp
