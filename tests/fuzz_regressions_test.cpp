@@ -26,7 +26,8 @@ std::string readAll(const std::filesystem::path& file) {
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
 
-// Runs `load`; an Error must name `label`. Returns whether it threw.
+// Runs `load`; an Error must name `label` (any other exception fails the test, a crash the
+// run). Returns whether it threw.
 template <typename F>
 bool loadsOrNamesTheFile(const std::string& label, F&& load) {
   try {
@@ -81,14 +82,13 @@ TEST(FuzzRegressions, Images) {
   ASSERT_GE(files.size(), 2u);
   for (const auto& file : files) {
     std::string name = file.filename().string();
-    EXPECT_TRUE(loadsOrNamesTheFile(name, [&] { loadImage(file); })) << name;
+    loadsOrNamesTheFile(name, [&] { loadImage(file); });
     // As a glTF texture (decoded from memory): the error names the glTF and the image.
     auto dir = tempDir("fuzz-regressions-image");
     std::filesystem::copy_file(file, dir / name, std::filesystem::copy_options::overwrite_existing);
     std::ofstream(dir / "t.gltf") << R"({"asset": {"version": "2.0"}, "images": [{"uri": ")" << name
                                   << R"("}], "textures": [{"source": 0}]})";
-    EXPECT_TRUE(loadsOrNamesTheFile("t.gltf: images[0]", [&] { loadGltf(dir / "t.gltf"); }))
-        << name;
+    loadsOrNamesTheFile("t.gltf: images[0]", [&] { loadGltf(dir / "t.gltf"); });
   }
 }
 

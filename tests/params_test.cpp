@@ -16,6 +16,8 @@ TEST(Params, ChecksTypesAndRanges) {
   EXPECT_EQ(s.check("bounces", 8.0), "");
   EXPECT_EQ(s.check("bounces", 2.5), "expected an integer in [0, 64], got 2.5");
   EXPECT_EQ(s.check("bounces", 65), "expected an integer in [0, 64], got 65");
+  EXPECT_EQ(s.check("bounces", -1), "expected an integer in [0, 64], got -1");
+  EXPECT_EQ(s.check("bounces", 1e30), "expected an integer in [0, 64], got 1e+30");
   EXPECT_EQ(s.check("on", 1), "expected true or false, got 1");
   EXPECT_EQ(s.check("mode", "c"), "expected one of \"a\", \"b\", got \"c\"");
   EXPECT_EQ(s.check("nope", 1), "unknown parameter (expected one of: bounces, on, mode)");

@@ -101,17 +101,26 @@ TEST(GraphLimits, DuplicateKeysAreNamedWithTheirFullPath) {
 }
 
 TEST_F(GraphTest, FrameSizeOverTheDeviceIsRefusedBeforeAllocating) {
-  // 16384x16384 rgba32f is 4 GiB, over lavapipe's 2 GiB allocation limit and heap.
+  // 16384x16384 rgba32f is 4 GiB, over lavapipe's 2 GiB allocation limit and heap (a large
+  // GPU may allow it: then only the side limit below is tested).
   std::string e;
-  try {
-    makeGraph(R"({"passes": {"p": {"type": "TestPattern"}}, "outputs": ["p.color"]})", 16384, 16384,
-              "big.json");
-  } catch (const Error& error) {
-    e = error.what();
+  const uint64_t bytes = uint64_t(16384) * 16384 * 16;
+  const bool allowed = bytes <= device.maxAllocationBytes() && !device.isSoftware();
+  if (allowed) {
+    std::printf("skipping the 4 GiB case: %s allows it\n", device.name().c_str());
+  } else {
+    try {
+      makeGraph(R"({"passes": {"p": {"type": "TestPattern"}}, "outputs": ["p.color"]})", 16384,
+                16384, "big.json");
+    } catch (const Error& error) {
+      e = error.what();
+    }
   }
-  EXPECT_THAT(e, HasSubstr("big.json: frame size 16384x16384: texture 'p.color'"));
-  EXPECT_THAT(e, HasSubstr("MiB"));
-  EXPECT_THAT(e, Not(HasSubstr("vkBindImageMemory")));
+  if (!allowed) {
+    EXPECT_THAT(e, HasSubstr("big.json: frame size 16384x16384: texture 'p.color'"));
+    EXPECT_THAT(e, HasSubstr("MiB"));
+    EXPECT_THAT(e, Not(HasSubstr("vkBindImageMemory")));
+  }
   // Over the device's image side limit.
   uint32_t side = device.properties().limits.maxImageDimension2D + 1;
   e.clear();
@@ -183,7 +192,8 @@ TEST(CliErrors, BadInputFilesExitNonZeroNamingTheFile) {
     EXPECT_THAT(r.output, HasSubstr("guidegraph: " + file + ":1:")) << name;
     EXPECT_THAT(r.output, Not(HasSubstr("unexpected error"))) << name;
   }
-  CommandResult size = runCli("render --graph " + graphFile("pattern.json") +
+  // On lavapipe, whose 2 GiB allocation limit 16384x16384 rgba32f exceeds.
+  CommandResult size = runCli("render --device lavapipe --graph " + graphFile("pattern.json") +
                               " --size 16384x16384 --out " + (dir / "out").string());
   EXPECT_EQ(size.code, 1);
   EXPECT_THAT(size.output, HasSubstr("pattern.json: frame size 16384x16384:"));
@@ -315,8 +325,17 @@ void interruptRender(int signal) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   ASSERT_TRUE(std::filesystem::exists(out / "accumulate.output.3.exr"));
   kill(child, signal);
+  // It must stop after the frame in progress: well within a minute.
   int status = 0;
-  waitpid(child, &status, 0);
+  auto stopBy = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (waitpid(child, &status, WNOHANG) == 0) {
+    if (std::chrono::steady_clock::now() > stopBy) {
+      kill(child, SIGKILL);
+      waitpid(child, &status, 0);
+      FAIL() << "the render did not stop within 60 s of the signal";
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
   ASSERT_TRUE(WIFEXITED(status)) << "killed by the signal instead of stopping";
   EXPECT_EQ(WEXITSTATUS(status), 128 + signal);
   // Final outputs and timings written; every image under an output's name reads whole.
