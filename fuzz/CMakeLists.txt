@@ -55,3 +55,20 @@ foreach(target fuzz_graph fuzz_scene_description fuzz_gltf fuzz_image)
 endforeach()
 target_compile_definitions(fuzz_scene_description PRIVATE
   GUIDEGRAPH_SCENES_DIR="${ROOT}/samples/scenes")
+
+# The unit tests that need no GPU (scene, glTF, scene-description and image loading, the
+# BVH), built with ASan and UBSan against the same sanitized parsers; scripts/fuzz.sh runs
+# them before fuzzing.
+find_package(GTest REQUIRED)
+add_executable(guidegraph_sanitized_tests
+  ${ROOT}/tests/scene/bvh_tests.cpp
+  ${ROOT}/tests/scene/error_tests.cpp
+  ${ROOT}/tests/scene/generated_scene_tests.cpp
+  ${ROOT}/tests/scene/input_limits_tests.cpp
+  ${ROOT}/tests/scene/real_scene_tests.cpp
+  ${ROOT}/tests/scene/test_util.cpp)
+target_include_directories(guidegraph_sanitized_tests PRIVATE ${ROOT}/tests/scene)
+target_compile_definitions(guidegraph_sanitized_tests PRIVATE
+  GUIDEGRAPH_TEST_SCENES_DIR="${ROOT}/samples/scenes")
+target_link_libraries(guidegraph_sanitized_tests PRIVATE guidegraph_parsers GTest::gmock
+                                                         GTest::gtest_main)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer harnesses (fuzz/, clang with -fsanitize=fuzzer,address,undefined),
-# replays tests/fuzz/regressions/ through them, then fuzzes each for SECONDS.
+# Builds the libFuzzer harnesses (fuzz/, clang with -fsanitize=fuzzer,address,undefined) and
+# the GPU-free unit tests under ASan+UBSan, runs those tests, replays tests/fuzz/regressions/
+# through the harnesses, then fuzzes each for SECONDS.
 #
 #   scripts/fuzz.sh [SECONDS] [TARGET...]     default 60 s each, all four targets
 #
@@ -53,8 +54,19 @@ seed() {  # corpus folder, then the shipped files of that kind
 export GUIDEGRAPH_FUZZ_SCRATCH=$build/scratch
 trap 'rm -rf "$GUIDEGRAPH_FUZZ_SCRATCH"' EXIT
 export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=1}
+export LSAN_OPTIONS=${LSAN_OPTIONS:-suppressions=$root/fuzz/lsan.supp}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 status=0
+# The unit tests that need no GPU, under the same sanitizers (but the BVH builds of Sponza and
+# the shader ball: a minute under ASan, and their build-time bound is for optimised code).
+if ! "$build/guidegraph_sanitized_tests" --gtest_brief=1 --gtest_filter='-Scenes/RealSceneBvh.*' \
+    >"$build/sanitized_tests.log" 2>&1; then
+  echo "fuzz: guidegraph_sanitized_tests failed (see $build/sanitized_tests.log)" >&2
+  tail -20 "$build/sanitized_tests.log" >&2
+  status=1
+else
+  echo "fuzz: guidegraph_sanitized_tests: $(grep -o '[0-9]* tests\? from [0-9]* test suites\? ran' "$build/sanitized_tests.log" | head -1) under ASan+UBSan, passed"
+fi
 for t in "${targets[@]}"; do
   kind=$(kind_of "$t")
   [[ -n $kind ]] || { echo "fuzz: unknown target $t" >&2; exit 2; }
