@@ -137,5 +137,58 @@ TEST_F(ReprojectPass, TurnedNormalCarriesTheLobeIntoTheNewFrame) {
   }
 }
 
+// The hard geometric cut: the same surface, unmoved, keeps its history while its material ID
+// (normW.w, material index + 1) matches; a texel whose ID changed starts again, however close
+// and parallel the surfaces are; ID 0 (a host's G-buffer without IDs) never cuts; and
+// materialCut false keeps every texel.
+TEST_F(ReprojectPass, AnotherMaterialStartsANewHistory) {
+  for (bool cut : {true, false}) {
+    SCOPED_TRACE(cut ? "materialCut on" : "materialCut off");
+    GraphDesc desc = GraphDesc::parse(kGraph, "reproject.json");
+    desc.setParam("reproject", "materialCut", cut);
+    GraphOptions options;
+    options.width = options.height = kSize;
+    Graph graph(device, registry, *shaders, desc, options);
+    const float mx = 0.3f, my = 0.7f;
+    const float moments[4] = {mx, my, 1e-3f + mx * mx, 1e-3f + my * my};
+    const float state[4] = {mx * my, 0.4f, 9.0f, 1.0f};
+    const size_t texels = size_t(kSize) * kSize;
+    std::vector<float> mvec(texels * 2, 0.0f), pos(texels * 4), normal(texels * 4),
+        prevNormal(texels * 4), spec(texels * 4), prevMoments(texels * 4), prevState(texels * 4);
+    for (size_t p = 0; p < texels; ++p) {
+      size_t i = p * 4;
+      pos[i] = 0.1f * float(p % kSize);
+      pos[i + 1] = 0.1f * float(p / kSize);
+      pos[i + 2] = 5.0f;
+      pos[i + 3] = 1.0f;
+      normal[i + 2] = prevNormal[i + 2] = 1.0f;
+      // Rows 0-1: same material 3; rows 2-3: 3 became 4; rows 4-5: unknown now; 6-7: unknown
+      // before.
+      uint32_t row = uint32_t(p / kSize);
+      normal[i + 3] = row < 2 ? 3.0f : row < 4 ? 4.0f : row < 6 ? 0.0f : 3.0f;
+      prevNormal[i + 3] = row < 6 ? 3.0f : 0.0f;
+      spec[i + 1] = 1.0f;
+      std::copy_n(moments, 4, &prevMoments[i]);
+      std::copy_n(state, 4, &prevState[i]);
+    }
+    writeTexture(device, graph.texture("in.mvec"), mvec);
+    writeTexture(device, graph.texture("in.posW"), pos);
+    writeTexture(device, graph.texture("in.normW"), normal);
+    writeTexture(device, graph.texture("in.specRough"), spec);
+    writeTexture(device, graph.texture("in.prevPosW"), pos);
+    writeTexture(device, graph.texture("in.prevNormW"), prevNormal);
+    writeTexture(device, graph.texture("in.prevMoments"), prevMoments);
+    writeTexture(device, graph.texture("in.prevState"), prevState);
+    graph.execute();
+    std::vector<float> outState = readTexture(device, graph.texture("reproject.state"));
+    for (size_t p = 0; p < texels; ++p) {
+      uint32_t row = uint32_t(p / kSize);
+      bool kept = !cut || row < 2 || row >= 4;
+      EXPECT_FLOAT_EQ(outState[p * 4 + 2], kept ? 9.0f : 0.0f) << "pixel " << p << " k";
+      if (testing::Test::HasFailure()) break;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace guidegraph::test
