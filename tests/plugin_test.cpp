@@ -248,6 +248,45 @@ TEST(Cli, BenchQualityWritesTablesCsvImagesAndPlots) {
   EXPECT_EQ(references, 1u + 1u + 1u);
 }
 
+// A light change and a crop placed where the second configuration removes the most error:
+// the table, the rows in the CSV, the crop and the plot; and a scene without a sun refused by
+// name.
+TEST(Cli, BenchQualityLightChangeAndAutoCrop) {
+  auto dir = tempDir("cli-bench-light");
+  std::ofstream(dir / "light.json")
+      << R"({"name": "light", "size": [16, 8], "referenceSpp": 4, "warmup": 1, "trainFrames": 2,
+      "frames": 2, "movingFrames": 0, "scenes": ["glossy-floor"], "autoCrop": [4, 4],
+      "configs": [{"name": "pt", "graph": "pt.json", "output": "trace.color"},
+                  {"name": "pg", "graph": "pg.json", "output": "trace.color"}],
+      "lightChange": {"scene": "glossy-floor", "to": "glossy-floor-sun-moved", "frames": 4,
+                      "settledFrames": 1}})";
+  std::string prefix = "GUIDEGRAPH_REFERENCE_DIR=" + (dir / "refs").string() + " " +
+                       std::string(GUIDEGRAPH_TEST_CLI) + " bench-quality ";
+  CommandResult r =
+      runCli(prefix + (dir / "light.json").string() + " --validate --out " + (dir / "out").string(),
+             /*prefixBinary=*/false);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("## Light change: glossy-floor to glossy-floor-sun-moved"));
+  EXPECT_THAT(r.output, HasSubstr("placed where pg removes the most error of pt"));
+  for (const char* file : {"light-glossy-floor-crop.png", "light-light-change.png"})
+    EXPECT_TRUE(std::filesystem::exists(dir / "out" / file)) << file;
+  std::ifstream csv(dir / "out" / "light.csv");
+  std::string line;
+  int changes = 0;
+  while (std::getline(csv, line)) changes += line.rfind("light-change,", 0) == 0;
+  EXPECT_EQ(changes, 2 * 4);
+
+  std::ofstream(dir / "nosun.json")
+      << R"({"name": "nosun", "size": [16, 8], "referenceSpp": 4, "scenes": [],
+      "configs": [{"name": "pt", "graph": "pt.json"}],
+      "lightChange": {"scene": "cornell-box", "to": "cornell-box"}})";
+  CommandResult bad =
+      runCli(prefix + (dir / "nosun.json").string() + " --out " + (dir / "out2").string(),
+             /*prefixBinary=*/false);
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("need a sun"));
+}
+
 TEST(Cli, DeviceSelectionErrorsAreClear) {
   CommandResult r =
       runCli("graph " + (sourceDir() / "graphs/pattern.json").string() + " --device 99");
