@@ -382,16 +382,8 @@ TEST_F(CeilingProbe, PartsAddUpToThePixel) {
       graph.execute();
       Buffer& probe = graph.buffer("trace.probe");
       ASSERT_EQ(probe.size, 16u * 16u * 48u);
-      HostBuffer staging(device, probe.size);
-      device.submitAndWait([&](VkCommandBuffer cmd) {
-        transitionBuffer(cmd, probe, transferSource());
-        VkBufferCopy region{0, 0, probe.size};
-        vkCmdCopyBuffer(cmd, probe.buffer, staging.buffer().buffer, 1, &region);
-        transitionBuffer(
-            cmd, staging.buffer(),
-            {VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_HOST_BIT, VK_ACCESS_2_HOST_READ_BIT});
-      });
-      const float* v = static_cast<const float*>(staging.data());
+      std::vector<float> probeValues = readBuffer<float>(device, probe);
+      const float* v = probeValues.data();
       std::vector<float> color = readTexture(device, graph.texture("trace.color"));
       std::vector<float> emissive = readTexture(device, graph.texture("gbuffer.emissive"));
       auto luminance = [](const float* c) { return 0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]; };

@@ -356,23 +356,14 @@ double ErrorMetrics::value(const std::string& metric) const {
 
 ErrorMetrics errorMeasureMeans(Device& device, Graph& graph, const std::string& passName) {
   Buffer& metrics = graph.buffer(passName + ".metrics");
-  HostBuffer staging(device, metrics.size, "metrics readback");
-  device.submitAndWait([&](VkCommandBuffer cmd) {
-    transitionBuffer(cmd, metrics, transferSource());
-    VkBufferCopy region{0, 0, metrics.size};
-    vkCmdCopyBuffer(cmd, metrics.buffer, staging.buffer().buffer, 1, &region);
-    transitionBuffer(
-        cmd, staging.buffer(),
-        {VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_HOST_BIT, VK_ACCESS_2_HOST_READ_BIT});
-  });
+  std::vector<uint8_t> bytes = readBufferBytes(device, metrics);
   MetricsHeader header;
-  std::memcpy(&header, staging.data(), sizeof(header));
+  std::memcpy(&header, bytes.data(), sizeof(header));
   uint64_t pixels = uint64_t(header.width) * header.height;
   if (pixels == 0 || sizeof(header) + 16 * pixels > metrics.size) {
     throw Error(passName + ".metrics: no frame measured yet (execute the graph first)");
   }
-  const float* values =
-      reinterpret_cast<const float*>(static_cast<const uint8_t*>(staging.data()) + sizeof(header));
+  const float* values = reinterpret_cast<const float*>(bytes.data() + sizeof(header));
 
   ErrorMetrics m;
   m.pixels = pixels;

@@ -158,21 +158,6 @@ CeilingSpec loadCeilingSpec(const std::filesystem::path& file) {
   return s;
 }
 
-std::vector<float> readBufferFloats(Device& device, Buffer& buffer) {
-  HostBuffer staging(device, buffer.size, "probe readback");
-  device.submitAndWait([&](VkCommandBuffer cmd) {
-    transitionBuffer(cmd, buffer, transferSource());
-    VkBufferCopy region{0, 0, buffer.size};
-    vkCmdCopyBuffer(cmd, buffer.buffer, staging.buffer().buffer, 1, &region);
-    transitionBuffer(
-        cmd, staging.buffer(),
-        {VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_HOST_BIT, VK_ACCESS_2_HOST_READ_BIT});
-  });
-  std::vector<float> out(size_t(buffer.size / sizeof(float)));
-  std::memcpy(out.data(), staging.data(), out.size() * sizeof(float));
-  return out;
-}
-
 double seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
 }
@@ -271,7 +256,7 @@ int benchCeiling(const CommonOptions& common, const std::string& specFile,
       Graph probe(device, registry, *shaders, desc, options);
       for (uint32_t f = 0; f < frames; ++f) {
         probe.execute();
-        std::vector<float> values = readBufferFloats(device, probe.buffer("trace.probe"));
+        std::vector<float> values = readBuffer<float>(device, probe.buffer("trace.probe"));
         if (values.size() < pixels * 12)
           throw Error("trace.probe: smaller than 48 bytes per pixel");
         for (size_t p = 0; p < pixels; ++p) {
