@@ -367,8 +367,7 @@ class CeilingProbe : public GraphTest {};
 
 TEST_F(CeilingProbe, PartsAddUpToThePixel) {
   for (const char* name : {"cornell-box", "sponza"}) {
-    auto scene = std::make_shared<const Scene>(
-        loadScene(sourceDir() / "samples/scenes" / (std::string(name) + ".scene.json")));
+    auto scene = providedScene(name);
     GpuScene gpu(device, scene);
     GraphDesc desc = GraphDesc::load(sourceDir() / "graphs/pt.json");
     desc.setParam("trace", "firstBounce", "uniform");

@@ -206,11 +206,6 @@ GraphDesc shippedGraph(const std::string& name, const std::vector<std::string>& 
   return desc;
 }
 
-std::shared_ptr<const Scene> providedScene(const std::string& name) {
-  return std::make_shared<const Scene>(
-      loadScene(sourceDir() / "samples/scenes" / (name + ".scene.json")));
-}
-
 // Parameter overrides giving every guiding pass of pg.json `lobes` Gaussians.
 std::vector<std::tuple<std::string, std::string, Json>> withLobes(int lobes) {
   return {{"reproject", "lobes", lobes}, {"trace", "lobes", lobes}, {"train", "lobes", lobes}};

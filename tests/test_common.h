@@ -14,6 +14,7 @@
 #include "guidegraph/error.h"
 #include "guidegraph/graph.h"
 #include "guidegraph/registry.h"
+#include "guidegraph/scene.h"
 #include "guidegraph/shader.h"
 
 namespace guidegraph::test {
@@ -21,6 +22,8 @@ namespace guidegraph::test {
 Device& sharedDevice();
 std::filesystem::path sourceDir();
 std::filesystem::path tempDir(const std::string& name);
+// samples/scenes/<name>.scene.json, loaded.
+std::shared_ptr<const Scene> providedScene(const std::string& name);
 
 class GraphTest : public ::testing::Test {
  protected:

@@ -20,6 +20,11 @@ std::filesystem::path sourceDir() {
   return GUIDEGRAPH_TEST_SOURCE_DIR;
 }
 
+std::shared_ptr<const Scene> providedScene(const std::string& name) {
+  return std::make_shared<const Scene>(
+      loadScene(sourceDir() / "samples/scenes" / (name + ".scene.json")));
+}
+
 namespace {
 
 // This process's folder under the system temp folder; every tempDir() is inside it.

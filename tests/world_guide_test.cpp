@@ -57,11 +57,6 @@ Sample sampleAt(glm::vec3 p, glm::vec3 normal, glm::vec3 direction, float weight
           pdf};
 }
 
-std::shared_ptr<const Scene> providedScene(const std::string& name) {
-  return std::make_shared<const Scene>(
-      loadScene(sourceDir() / "samples/scenes" / (name + ".scene.json")));
-}
-
 class WorldGuideCells : public GraphTest {};
 
 // The cells of a capacity-64 grid, fed per frame: a cell of only black samples, a cell with

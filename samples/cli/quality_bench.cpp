@@ -426,8 +426,7 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
      << "build/bin/guidegraph bench-quality " << specFile << " --out " << outDir << "\n```\n";
 
   for (const std::string& sceneName : spec.scenes) {
-    std::filesystem::path sceneFile = std::filesystem::path(graphsDir()) / ".." / "samples" /
-                                      "scenes" / (sceneName + ".scene.json");
+    std::filesystem::path sceneFile = sceneFileOf(sceneName);
     auto scene = std::make_shared<const Scene>(loadScene(sceneFile));
     GpuScene gpu(device, scene);
     ReferenceRequest request;
