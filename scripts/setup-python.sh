@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Creates .venv with the FLIP reference (flip-evaluator) that tests/flip_reference_test.cpp
-# compares the ErrorMeasure pass against. Idempotent and quiet when nothing is missing.
+# compares the ErrorMeasure pass against, and the JSON Schema validator (jsonschema) that
+# tests/json_schema_test.cpp checks docs/schema with. Idempotent and quiet when nothing is missing.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 venv="$root/.venv"
@@ -8,8 +9,8 @@ if [[ ! -x "$venv/bin/python" ]]; then
   echo "setup-python: creating $venv"
   python3 -m venv "$venv"
 fi
-if ! "$venv/bin/python" -c "import flip_evaluator, numpy, matplotlib" 2>/dev/null; then
-  echo "setup-python: installing flip-evaluator==1.7 numpy matplotlib"
+if ! "$venv/bin/python" -c "import flip_evaluator, numpy, matplotlib, jsonschema" 2>/dev/null; then
+  echo "setup-python: installing flip-evaluator==1.7 numpy matplotlib jsonschema==4.23.0"
   "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
-    "flip-evaluator==1.7" numpy matplotlib
+    "flip-evaluator==1.7" numpy matplotlib "jsonschema==4.23.0"
 fi

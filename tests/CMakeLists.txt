@@ -12,6 +12,7 @@ add_executable(guidegraph_tests
   passes_test.cpp
   image_io_test.cpp
   params_test.cpp
+  json_schema_test.cpp
   pathtrace_test.cpp
   reference_cache_test.cpp
   harness.cpp

@@ -37,7 +37,7 @@ TEST_F(GraphErrors, TopLevelMustBeObject) {
 TEST_F(GraphErrors, UnknownTopLevelField) {
   EXPECT_THAT(
       compileError(R"({"passes": {"a": {"type": "Const"}}, "outputs": ["a.out"], "egdes": []})"),
-      HasSubstr("test.json: egdes: unknown field (expected one of name, description, passes, "
+      HasSubstr("test.json: egdes: unknown field (expected one of $schema, name, description, passes, "
                 "imports, edges, history, outputs)"));
 }
 

@@ -92,8 +92,13 @@ GraphDesc GraphDesc::parse(const std::string& text, const std::string& file) {
   // are checked there; every error names the file and the line, column or JSON path.
   Json root = detail::parseStrictJson<Json>(text, file);
   if (!root.is_object()) fail(file, "", "expected a JSON object, got " + describe(root));
-  checkFields(file, "", root,
-              {"name", "description", "passes", "imports", "edges", "history", "outputs"});
+  checkFields(
+      file, "", root,
+      {"$schema", "name", "description", "passes", "imports", "edges", "history", "outputs"});
+  // "$schema" points editors at docs/schema/graph.schema.json; the runtime only checks its type.
+  if (root.contains("$schema") && !root["$schema"].is_string())
+    fail(file, "$schema",
+         "expected a string (the path or URL of a JSON Schema), got " + describe(root["$schema"]));
 
   GraphDesc desc;
   desc.file = file;

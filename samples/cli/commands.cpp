@@ -17,6 +17,7 @@
 #include "guidegraph/graph.h"
 #include "guidegraph/image_io.h"
 #include "guidegraph/registry.h"
+#include "guidegraph/scene.h"
 #include "guidegraph/shader.h"
 
 namespace guidegraph::cli {
@@ -373,9 +374,17 @@ int graph(const CommonOptions& common, const std::string& file, const std::strin
   return reportValidation(device);
 }
 
-int passes(const CommonOptions& common, bool markdown) {
+int passes(const CommonOptions& common, bool markdown, const std::string& jsonSchema) {
+  if (jsonSchema == "scene") {
+    std::printf("%s\n", sceneDescriptionJsonSchema().dump(2).c_str());
+    return 0;
+  }
   PassRegistry registry;
   loadPlugins(registry, common);
+  if (jsonSchema == "graph") {
+    std::printf("%s\n", graphJsonSchema(registry).dump(2).c_str());
+    return 0;
+  }
   if (markdown) {
     std::fputs(passReferenceMarkdown(registry).c_str(), stdout);
     return 0;

@@ -101,6 +101,7 @@ int bench(const CommonOptions& common, const BenchOptions& options);
 // `scene`: optional; graphs with a GBuffer need one to compile.
 int graph(const CommonOptions& common, const std::string& file, const std::string& size, bool dot,
           const std::string& scene = "");
-int passes(const CommonOptions& common, bool markdown);
+// Lists the passes, or prints docs/passes.md (markdown) or a JSON Schema ("graph" or "scene").
+int passes(const CommonOptions& common, bool markdown, const std::string& jsonSchema = "");
 
 }  // namespace guidegraph::cli

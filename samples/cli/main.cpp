@@ -169,6 +169,11 @@ int main(int argc, char** argv) {
   CLI::App* passesCmd = app.add_subcommand("passes", "list registered passes");
   addCommon(passesCmd);
   passesCmd->add_flag("--markdown", markdown, "print the Markdown pass reference");
+  std::string jsonSchema;
+  passesCmd
+      ->add_option("--json-schema", jsonSchema,
+                   "print the JSON Schema of graph files (graph) or scene descriptions (scene)")
+      ->check(CLI::IsMember({"graph", "scene"}));
 
   // A mistyped command: name it and the closest one, rather than CLI11's generic message.
   std::string names, closest;
@@ -216,7 +221,7 @@ int main(int argc, char** argv) {
     if (*ceilingCmd) return guidegraph::cli::benchCeiling(common, ceilingSpec, ceilingOut);
     if (*flickerCmd) return guidegraph::cli::benchFlicker(common, flicker);
     if (*graphCmd) return guidegraph::cli::graph(common, graphFile, graphSize, dot, graphScene);
-    if (*passesCmd) return guidegraph::cli::passes(common, markdown);
+    if (*passesCmd) return guidegraph::cli::passes(common, markdown, jsonSchema);
     if (*viewCmd) {
       std::error_code ec;
       auto exe =

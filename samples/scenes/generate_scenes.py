@@ -240,7 +240,12 @@ def write_gltf(folder, name, meshes, materials, images=(), generator_note=''):
     return sum(m.triangle_count() for m in meshes)
 
 
+SCENE_SCHEMA = '../../docs/schema/scene.schema.json'
+
+
 def write_description(path, doc):
+    # "$schema" first, so editors validate the file (docs/schema, `guidegraph passes --json-schema`).
+    doc = {'$schema': SCENE_SCHEMA, **{k: v for k, v in doc.items() if k != '$schema'}}
     with open(path, 'w') as out:
         out.write(format_json(doc))
         out.write('\n')

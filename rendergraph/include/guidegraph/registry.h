@@ -71,6 +71,12 @@ class PassRegistry {
 // Writes the Markdown pass reference (docs/passes.md) for every registered pass.
 std::string passReferenceMarkdown(const PassRegistry& registry);
 
+// A JSON Schema (draft 2020-12) of graph files (docs/schema/graph.schema.json), built from the
+// registered passes' parameter schemas, so that editors can check and complete graph JSON. It
+// checks each pass's type and parameters; what needs the whole graph (ports, formats, cycles)
+// is left to `guidegraph graph`.
+Json graphJsonSchema(const PassRegistry& registry);
+
 }  // namespace guidegraph
 
 // The one function a plugin exports.

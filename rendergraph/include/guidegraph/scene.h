@@ -38,6 +38,7 @@
 #include <filesystem>
 #include <glm/glm.hpp>
 #include <limits>
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <span>
 #include <stdexcept>
@@ -276,6 +277,11 @@ Scene loadScene(const std::filesystem::path& path, const LoadOptions& options = 
 Scene loadGltf(const std::filesystem::path& path, const LoadOptions& options = {});
 // Loads a scene description (see the top of this file).
 Scene loadSceneDescription(const std::filesystem::path& path, const LoadOptions& options = {});
+
+// The scene description format as a JSON Schema (draft 2020-12; docs/schema/scene.schema.json,
+// printed by `guidegraph passes --json-schema scene`). loadSceneDescription takes its field
+// names from it.
+const nlohmann::ordered_json& sceneDescriptionJsonSchema();
 
 // Loads an equirectangular .hdr / .exr file as linear float RGB (intensity 1, no rotation).
 EnvironmentMap loadEnvironmentMap(const std::filesystem::path& path);
