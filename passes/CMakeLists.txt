@@ -26,6 +26,7 @@ guidegraph_add_pass(SVGF SVGF/SVGF.cpp)
 guidegraph_add_pass(Reproject Reproject/Reproject.cpp)
 guidegraph_add_pass(MixtureTrain MixtureTrain/MixtureTrain.cpp)
 guidegraph_add_pass(WorldGuide WorldGuide/WorldGuide.cpp)
+guidegraph_add_pass(GuideDebug GuideDebug/GuideDebug.cpp)
 
 # Every pass, for hosts that link them all: registerAllPasses(registry).
 get_property(_passes GLOBAL PROPERTY GUIDEGRAPH_PASSES)

@@ -1295,6 +1295,12 @@ Texture& Graph::texture(const std::string& passDotPort) {
   return impl_->current(r, frame_ == 0 ? 0 : frame_ - 1);
 }
 
+bool Graph::isBuffer(const std::string& passDotPort) const {
+  auto it = impl_->resourceByKey.find(passDotPort);
+  return it != impl_->resourceByKey.end() &&
+         impl_->resources[it->second].desc.kind == ResourceKind::Buffer;
+}
+
 Buffer& Graph::buffer(const std::string& passDotPort) {
   auto it = impl_->resourceByKey.find(passDotPort);
   if (it == impl_->resourceByKey.end() ||

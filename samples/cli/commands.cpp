@@ -33,9 +33,20 @@ std::pair<uint32_t, uint32_t> parseSize(const std::string& text) {
   return {w, h};
 }
 
-std::string fileFor(const std::string& output, const Texture& texture, int64_t frame) {
+// Saves one marked output of the last frame into `dir` and returns the file's name: a texture
+// as <pass>.<port>[.<frame>].png (rgba8) or .exr, a buffer as its raw bytes in .bin.
+std::string saveOutput(Device& device, Graph& graph, const std::string& output, int64_t frame,
+                       const std::filesystem::path& dir) {
   std::string base = output + (frame >= 0 ? "." + std::to_string(frame) : "");
-  return base + (texture.format == Format::RGBA8Unorm ? ".png" : ".exr");
+  if (graph.isBuffer(output)) {
+    std::vector<uint8_t> bytes = readBufferBytes(device, graph.buffer(output));
+    writeFileAtomically(dir / (base + ".bin"), std::string(bytes.begin(), bytes.end()));
+    return base + ".bin";
+  }
+  Texture& texture = graph.texture(output);
+  std::string name = base + (texture.format == Format::RGBA8Unorm ? ".png" : ".exr");
+  saveTexture(device, texture, dir / name);
+  return name;
 }
 
 }  // namespace
@@ -245,12 +256,8 @@ int render(const CommonOptions& common, const RenderOptions& options) {
     for (size_t i = 0; i < timings.size(); ++i) passMs[i].push_back(timings[i].ms);
     frameMs.push_back(graph.lastFrameMs());
     if (options.saveEvery && (f + 1) % options.saveEvery == 0) {
-      for (const std::string& o : graph.outputs()) {
-        Texture& t = graph.texture(o);
-        std::string name = fileFor(o, t, f);
-        saveTexture(device, t, out / name);
-        written.insert(name);
-      }
+      for (const std::string& o : graph.outputs())
+        written.insert(saveOutput(device, graph, o, f, out));
     }
     if (terminal) {
       double elapsed =
@@ -278,12 +285,8 @@ int render(const CommonOptions& common, const RenderOptions& options) {
     int validation = reportValidation(device);
     return exitCode ? exitCode : validation;
   }
-  for (const std::string& o : graph.outputs()) {
-    Texture& t = graph.texture(o);
-    std::string name = fileFor(o, t, -1);
-    saveTexture(device, t, out / name);
-    written.insert(name);
-  }
+  for (const std::string& o : graph.outputs())
+    written.insert(saveOutput(device, graph, o, -1, out));
 
   Json timings;
   timings["command"] = options.commandLine;

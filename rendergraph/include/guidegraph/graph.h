@@ -199,6 +199,8 @@ class Graph {
   std::vector<std::string> outputs() const;
   Texture& texture(const std::string& passDotPort);
   Buffer& buffer(const std::string& passDotPort);
+  // True when "pass.port" names a buffer (false for a texture or an unknown name).
+  bool isBuffer(const std::string& passDotPort) const;
   RenderPass& pass(const std::string& name);
   // The camera the next frame renders with.
   const Camera& camera() const;
