@@ -7,12 +7,16 @@
 //   [1] shading normal xyz, roughness        [2] base colour rgb, metallic
 //   [3] wo in the pixel's frame, specular
 //   [4 + 2j], [5 + 2j], j < 4: mean x, y, pi, k; covariance xx, xy, yy, 1 when finite
-//   [12 + 2i], [13 + 2i], i < 25 (window order, row by row): square x, y (-1: below the
-//       hemisphere), luminance of Li, VPL flags; training weight (target / pdf), the pdf it
-//       was generated with as seen from this pixel, the BRDF's pdf, cos theta
-//   [62 + row * PROBE_GRID + column]: at the cell's centre, square densities of the lobes
-//       (sum pi_j N_j), of the BRDF (its solid-angle pdf x 2 pi), of the whole mixture, and the
-//       luminance of brdf cos (the BRDF's shape without its sampling)
+//   [12 + 3i], [13 + 3i], [14 + 3i], i < 25 (window order, row by row): square x, y (-1:
+//       invalid or below the hemisphere), luminance of Li, VPL flags; training weight
+//       (target / pdf), the pdf it was generated with as seen from this pixel, the BRDF's pdf,
+//       0; the direction in the pixel's frame (z: the normal), 0
+//   [87 + row * PROBE_GRID + column], the square at the cell's centre: densities (square
+//       measure) of the lobes (sum pi_j N_j), of the BRDF (its solid-angle pdf x 2 pi), of the
+//       whole mixture, and the luminance of brdf cos (the BRDF's shape, per unit solid angle)
+//   [87 + PROBE_GRID^2 + row * PROBE_GRID + column], the hemisphere seen from above: at the
+//       direction whose (x, y) is the cell's centre in [-1, 1]^2, the same four in solid-angle
+//       measure; all -1 outside the unit disk
 #include "GuideDebug/guide_debug.glsl"
 #include "common/color.glsl"
 
@@ -22,7 +26,21 @@ layout(binding = 12, std430) writeonly buffer Probe { vec4 p[]; } probe;
 
 const uint PROBE_GRID = 32u;
 const uint PROBE_VPLS = 12u;
-const uint PROBE_DENSITIES = 62u;
+const uint PROBE_SQUARE = 87u;
+const uint PROBE_DISK = PROBE_SQUARE + PROBE_GRID * PROBE_GRID;
+const uint PROBE_END = PROBE_DISK + PROBE_GRID * PROBE_GRID;
+
+// The four values of the header comment at a direction; `measure` is 2 pi for square
+// densities, 1 for solid-angle ones (brdf cos is per unit solid angle either way).
+vec4 densitiesAt(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo, vec3 wi, float measure) {
+  if (!(wi.z > 0.0)) return vec4(0.0);
+  vec2 square = hemisphereToSquareEqualArea(wi);
+  float lobeDensity = 0.0;
+  for (int j = 0; j < GUIDING_LOBES; ++j)
+    lobeDensity += lobes[j].weight * gaussianSquarePdf(lobes[j], square) * INV_TWO_PI;
+  return vec4(measure * lobeDensity, measure * brdfPdf(m, wo, wi),
+              measure * guidedMixturePdf(lobes, m, wo, wi), luminance(brdfEvalCos(m, wo, wi)));
+}
 
 void main() {
   uvec2 cell = gl_GlobalInvocationID.xy;
@@ -32,8 +50,7 @@ void main() {
   bool inside = all(greaterThanEqual(pixel, ivec2(0))) && all(lessThan(pixel, size));
   vec4 position = inside ? imageLoad(posW, pixel) : vec4(0.0);
   if (!inside || position.w == 0.0) {
-    for (uint i = thread; i < PROBE_DENSITIES + PROBE_GRID * PROBE_GRID; i += PROBE_GRID * PROBE_GRID)
-      probe.p[i] = vec4(0.0);
+    for (uint i = thread; i < PROBE_END; i += PROBE_GRID * PROBE_GRID) probe.p[i] = vec4(0.0);
     if (thread == 0u) probe.p[0] = vec4(vec2(pixel), float(GUIDING_LOBES), 0.0);
     return;
   }
@@ -68,7 +85,7 @@ void main() {
     Vpl vpl = vpls.v[uint(q.y) * uint(size.x) + uint(q.x)];
     uint flags = floatBitsToUint(vpl.radianceFlags.w);
     vec4 a = vec4(-1.0, -1.0, luminance(vpl.radianceFlags.rgb), uintBitsToFloat(flags));
-    vec4 b = vec4(0.0);
+    vec4 b = vec4(0.0), c = vec4(0.0);
     if ((flags & VPL_VALID) != 0u) {
       vec3 direction;
       float pdf = vpl.positionPdf.w;
@@ -87,22 +104,21 @@ void main() {
       if (usable && wi.z > 0.0) {
         a.xy = hemisphereToSquareEqualArea(wi);
         float target = luminance(vpl.radianceFlags.rgb * brdfEvalCos(m, wo, wi));
-        b = vec4(pdf > 0.0 ? target / pdf : 0.0, pdf, brdfPdf(m, wo, wi), wi.z);
+        b = vec4(pdf > 0.0 ? target / pdf : 0.0, pdf, brdfPdf(m, wo, wi), 0.0);
+        c = vec4(wi, 0.0);
       }
     }
-    probe.p[PROBE_VPLS + 2u * thread] = a;
-    probe.p[PROBE_VPLS + 2u * thread + 1u] = b;
+    probe.p[PROBE_VPLS + 3u * thread] = a;
+    probe.p[PROBE_VPLS + 3u * thread + 1u] = b;
+    probe.p[PROBE_VPLS + 3u * thread + 2u] = c;
   }
   if (all(lessThan(cell, uvec2(PROBE_GRID)))) {
-    vec2 square = (vec2(cell) + 0.5) / float(PROBE_GRID);
-    vec3 wi = squareToHemisphereEqualArea(square);
-    float lobeDensity = 0.0;
-    for (int j = 0; j < GUIDING_LOBES; ++j) {
-      lobeDensity += lobes[j].weight * gaussianSquarePdf(lobes[j], square);
-    }
-    float brdfDensity = brdfPdf(m, wo, wi) * TWO_PI;
-    float mixture = guidedMixturePdf(lobes, m, wo, wi) * TWO_PI;
-    probe.p[PROBE_DENSITIES + thread] =
-        vec4(lobeDensity, brdfDensity, mixture, luminance(brdfEvalCos(m, wo, wi)));
+    vec2 centre = (vec2(cell) + 0.5) / float(PROBE_GRID);
+    probe.p[PROBE_SQUARE + thread] =
+        densitiesAt(lobes, m, wo, squareToHemisphereEqualArea(centre), TWO_PI);
+    vec2 disk = 2.0 * centre - 1.0;
+    float r2 = dot(disk, disk);
+    probe.p[PROBE_DISK + thread] =
+        r2 < 1.0 ? densitiesAt(lobes, m, wo, vec3(disk, sqrt(1.0 - r2)), 1.0) : vec4(-1.0);
   }
 }

@@ -14,7 +14,10 @@ struct GuideProbe {
   static constexpr uint32_t kGrid = 32;  // densities per side of the square
   static constexpr uint32_t kMaxLobes = 4;
   static constexpr uint32_t kWindowVpls = 25;  // the 5x5 training window, row by row
-  static constexpr uint32_t kVec4s = 12 + 2 * kWindowVpls + kGrid * kGrid;
+  static constexpr uint32_t kVplsAt = 12;
+  static constexpr uint32_t kSquareAt = kVplsAt + 3 * kWindowVpls;
+  static constexpr uint32_t kDiskAt = kSquareAt + kGrid * kGrid;
+  static constexpr uint32_t kVec4s = kDiskAt + kGrid * kGrid;
   static constexpr uint64_t kBytes = uint64_t(kVec4s) * 16;
 
   struct Lobe {
@@ -26,11 +29,14 @@ struct GuideProbe {
     float squareX = -1, squareY = -1;  // -1: invalid or below this pixel's hemisphere
     float radianceLuminance = 0;
     uint32_t flags = 0;  // VPL_* bits (passes/common/vpl.glsl)
-    float trainingWeight = 0, sourcePdf = 0, brdfPdf = 0, cosTheta = 0;
+    float trainingWeight = 0, sourcePdf = 0, brdfPdf = 0;
+    float direction[3] = {0, 0, 0};  // in the pixel's frame, z along the normal
     bool inSquare() const { return squareX >= 0.0f && squareY >= 0.0f; }
   };
+  // Densities of the lobes' share, the BRDF's pdf and the whole mixture, and the luminance of
+  // brdf cos; `square` in square measure, `disk` in solid angle (-1 outside the disk).
   struct Density {
-    float lobes = 0, brdf = 0, mixture = 0, brdfCos = 0;  // square measure
+    float lobes = 0, brdf = 0, mixture = 0, brdfCos = 0;
   };
 
   int32_t pixelX = -1, pixelY = -1;
@@ -42,7 +48,8 @@ struct GuideProbe {
   float wo[3] = {0, 0, 1};
   std::array<Lobe, kMaxLobes> lobes{};
   std::array<WindowVpl, kWindowVpls> vpls{};
-  std::vector<Density> densities;  // kGrid * kGrid, row y = 0 first
+  std::vector<Density> square;  // kGrid * kGrid cells of the concentric square, row y = 0 first
+  std::vector<Density> disk;    // kGrid * kGrid cells of [-1, 1]^2, the hemisphere from above
 
   static constexpr uint32_t kVplFlagValid = 1, kVplFlagBrdfSampled = 2, kVplFlagEscaped = 4;
 
@@ -70,20 +77,24 @@ struct GuideProbe {
     }
     for (uint32_t i = 0; i < kWindowVpls; ++i) {
       WindowVpl& v = p.vpls[i];
-      uint32_t a = 12 + 2 * i, b = a + 1;
+      uint32_t a = kVplsAt + 3 * i;
       v.squareX = at(a, 0);
       v.squareY = at(a, 1);
       v.radianceLuminance = at(a, 2);
       float flagBits = at(a, 3);
       std::memcpy(&v.flags, &flagBits, sizeof v.flags);
-      v.trainingWeight = at(b, 0);
-      v.sourcePdf = at(b, 1);
-      v.brdfPdf = at(b, 2);
-      v.cosTheta = at(b, 3);
+      v.trainingWeight = at(a + 1, 0);
+      v.sourcePdf = at(a + 1, 1);
+      v.brdfPdf = at(a + 1, 2);
+      for (int c = 0; c < 3; ++c) v.direction[c] = at(a + 2, c);
     }
-    p.densities.resize(size_t(kGrid) * kGrid);
-    for (uint32_t i = 0; i < kGrid * kGrid; ++i)
-      p.densities[i] = {at(62 + i, 0), at(62 + i, 1), at(62 + i, 2), at(62 + i, 3)};
+    p.square.resize(size_t(kGrid) * kGrid);
+    p.disk.resize(size_t(kGrid) * kGrid);
+    for (uint32_t i = 0; i < kGrid * kGrid; ++i) {
+      p.square[i] = {at(kSquareAt + i, 0), at(kSquareAt + i, 1), at(kSquareAt + i, 2),
+                     at(kSquareAt + i, 3)};
+      p.disk[i] = {at(kDiskAt + i, 0), at(kDiskAt + i, 1), at(kDiskAt + i, 2), at(kDiskAt + i, 3)};
+    }
     return p;
   }
 };
