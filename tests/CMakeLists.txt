@@ -13,6 +13,7 @@ add_executable(guidegraph_tests
   image_io_test.cpp
   params_test.cpp
   json_schema_test.cpp
+  guide_debug_test.cpp
   pathtrace_test.cpp
   reference_cache_test.cpp
   harness.cpp

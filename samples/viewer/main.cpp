@@ -1,5 +1,5 @@
 // guidegraph-view --scene S --graph G [--width W --height H] [--validate] [--vsync] [--no-ui]
-//                 [--frames N [--screenshot STEM]]
+//                 [--scale 0.25..1] [--split G2] [--frames N [--screenshot STEM]]
 // Opens the viewer (docs/viewer.md). With --frames it renders N frames and exits, writing
 // STEM.exr and STEM.png of the displayed output when --screenshot is given.
 #include <cstdio>
@@ -33,6 +33,10 @@ int main(int argc, char** argv) {
         options.validation = true;
       else if (a == "--vsync")
         options.vsync = true;
+      else if (a == "--scale")
+        options.renderScale = std::stof(value());
+      else if (a == "--split")
+        options.splitGraph = value();
       else if (a == "--no-ui")
         options.ui = false;
       else if (a == "--frames")
@@ -44,7 +48,8 @@ int main(int argc, char** argv) {
       else if (a == "--help" || a == "-h") {
         std::printf(
             "usage: guidegraph-view --scene S --graph G [--width W] [--height H] [--validate]\n"
-            "       [--vsync] [--no-ui] [--output pass.port] [--frames N [--screenshot STEM]]\n");
+            "       [--vsync] [--no-ui] [--scale 0.25..1] [--split G2] [--output pass.port]\n"
+            "       [--frames N [--screenshot STEM]]\n");
         return 0;
       } else {
         throw Error("unknown argument '" + a + "' (see --help)");

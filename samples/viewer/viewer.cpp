@@ -23,7 +23,6 @@
 
 namespace guidegraph::viewer {
 
-constexpr uint32_t kFramesInFlight = 2;
 
 struct Viewer::Vulkan {
   VkInstance instance = VK_NULL_HANDLE;
@@ -96,6 +95,7 @@ void barrier(VkCommandBuffer cmd, VkImage image, VkImageLayout from, VkImageLayo
 
 Viewer::Viewer(const ViewerOptions& options) : options_(options), vk_(std::make_unique<Vulkan>()) {
   ui_ = options.ui;
+  renderScale_ = std::clamp(options.renderScale, kMinRenderScale, 1.0f);
   if (!glfwInit()) throw Error("guidegraph-view: cannot initialise GLFW (is DISPLAY set?)");
   if (!glfwVulkanSupported()) throw Error("guidegraph-view: GLFW finds no Vulkan loader");
   glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
@@ -144,7 +144,7 @@ Viewer::Viewer(const ViewerOptions& options) : options_(options), vk_(std::make_
 
   std::filesystem::path dir = options.graph.parent_path();
   graphs_.push_back(options.graph);
-  for (const char* name : {"pt", "pg", "pt_svgf", "pg_svgf"}) {
+  for (const char* name : {"pt", "pg", "pt_svgf", "pg_svgf", "pg_world", "pg_debug"}) {
     std::filesystem::path candidate = dir / (std::string(name) + ".json");
     std::error_code ec;
     if (std::filesystem::exists(candidate) &&
@@ -152,6 +152,7 @@ Viewer::Viewer(const ViewerOptions& options) : options_(options), vk_(std::make_
       graphs_.push_back(candidate);
   }
   loadGraph(options.graph);
+  if (!options.splitGraph.empty()) setSplit(options.splitGraph);
   last_ = std::chrono::steady_clock::now();
 }
 
@@ -450,15 +451,34 @@ void Viewer::waitIdle() {
   if (vk_ && vk_->device) vkDeviceWaitIdle(vk_->device);
 }
 
-void Viewer::loadGraph(const std::filesystem::path& file) {
+std::unique_ptr<Graph> Viewer::makeGraph(const std::filesystem::path& file) {
   GraphDesc desc = GraphDesc::load(file);
   GraphOptions options;
-  options.width = width_;
-  options.height = height_;
+  options.width = renderWidth();
+  options.height = renderHeight();
   options.scene = gpuScene_.get();
   waitIdle();
-  auto graph = std::make_unique<Graph>(*device_, *registry_, *shaders_, desc, options);
-  graph_ = std::move(graph);
+  return std::make_unique<Graph>(*device_, *registry_, *shaders_, desc, options);
+}
+
+uint32_t Viewer::renderWidth() const {
+  return std::max(1u, uint32_t(std::lround(double(width_) * renderScale_)));
+}
+
+uint32_t Viewer::renderHeight() const {
+  return std::max(1u, uint32_t(std::lround(double(height_) * renderScale_)));
+}
+
+void Viewer::loadGraph(const std::filesystem::path& file) {
+  graph_ = makeGraph(file);
+  inspection_.reset();
+  if (inspecting_) {
+    try {
+      inspectPixel(inspectX_, inspectY_);
+    } catch (const Error&) {
+      stopInspecting();  // the new graph has no GuideDebug pass, or is smaller
+    }
+  }
   graphFile_ = file;
   timingHistory_.clear();
   std::vector<std::string> shown = displayableOutputs();
@@ -499,6 +519,7 @@ void Viewer::setParam(const std::string& pass, const std::string& param, const J
 
 void Viewer::resetAccumulation() {
   graph_->reset();
+  if (split_) split_->reset();
   status_ = "reset";
 }
 
@@ -520,7 +541,10 @@ void Viewer::resize(uint32_t width, uint32_t height) {
   // The graph renders at the swapchain's size, which the surface may round.
   width_ = vk_->extent.width;
   height_ = vk_->extent.height;
-  if (graph_->width() != width_ || graph_->height() != height_) graph_->resize(width_, height_);
+  for (Graph* g : {graph_.get(), split_.get()}) {
+    if (g && (g->width() != renderWidth() || g->height() != renderHeight()))
+      g->resize(renderWidth(), renderHeight());
+  }
   resizePending_ = false;
   status_ = "resized to " + std::to_string(width_) + "x" + std::to_string(height_);
 }
@@ -557,7 +581,8 @@ void Viewer::updateCamera(float seconds) {
   double x, y;
   glfwGetCursorPos(window_, &x, &y);
   int button = mode_ == CameraMode::Fly ? GLFW_MOUSE_BUTTON_RIGHT : GLFW_MOUSE_BUTTON_LEFT;
-  bool down = glfwGetMouseButton(window_, button) == GLFW_PRESS && !io.WantCaptureMouse;
+  bool down = glfwGetMouseButton(window_, button) == GLFW_PRESS && !io.WantCaptureMouse &&
+              !draggingDivider_ && !io.KeyCtrl;
   bool rotated = down && dragging_ && (x != lastX_ || y != lastY_);
   if (rotated) {
     yaw_ += float(x - lastX_) * 0.005f;
@@ -646,21 +671,38 @@ void Viewer::record(uint32_t imageIndex, bool capture) {
 
   graph_->setCamera(camera_);
   graph_->record(cmd);
+  if (split_) {
+    split_->setCamera(camera_);
+    split_->record(cmd);
+  }
 
-  // The displayed output, scaled into the swapchain image.
-  Texture& shown = graph_->texture(displayed_);
-  transitionTexture(cmd, shown, transferSource());
+  // The displayed output, scaled into the swapchain image (nearest: a reduced render scale
+  // shows its pixels as they are). In split view the main graph fills the left of the
+  // divider and the split graph the right, each its own part of the same image.
   VkImage target = v.images[imageIndex];
   barrier(cmd, target, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
           VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT, 0, VK_PIPELINE_STAGE_2_BLIT_BIT,
           VK_ACCESS_2_TRANSFER_WRITE_BIT);
-  VkImageBlit blit{};
-  blit.srcSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-  blit.srcOffsets[1] = {int32_t(shown.width), int32_t(shown.height), 1};
-  blit.dstSubresource = blit.srcSubresource;
-  blit.dstOffsets[1] = {int32_t(v.extent.width), int32_t(v.extent.height), 1};
-  vkCmdBlitImage(cmd, shown.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, target,
-                 VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &blit, VK_FILTER_NEAREST);
+  auto blitColumns = [&](Texture& shown, float from, float to) {
+    int32_t srcX0 = int32_t(std::lround(from * float(shown.width)));
+    int32_t srcX1 = int32_t(std::lround(to * float(shown.width)));
+    int32_t dstX0 = int32_t(std::lround(from * float(v.extent.width)));
+    int32_t dstX1 = int32_t(std::lround(to * float(v.extent.width)));
+    if (srcX1 <= srcX0 || dstX1 <= dstX0) return;
+    transitionTexture(cmd, shown, transferSource());
+    VkImageBlit blit{};
+    blit.srcSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    blit.srcOffsets[0] = {srcX0, 0, 0};
+    blit.srcOffsets[1] = {srcX1, int32_t(shown.height), 1};
+    blit.dstSubresource = blit.srcSubresource;
+    blit.dstOffsets[0] = {dstX0, 0, 0};
+    blit.dstOffsets[1] = {dstX1, int32_t(v.extent.height), 1};
+    vkCmdBlitImage(cmd, shown.image, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, target,
+                   VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &blit, VK_FILTER_NEAREST);
+  };
+  float divider = split_ ? splitPosition_ : 1.0f;
+  blitColumns(graph_->texture(displayed_), 0.0f, divider);
+  if (split_) blitColumns(split_->texture(splitDisplayed_), divider, 1.0f);
   if (capture) {
     barrier(cmd, target, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
             VK_PIPELINE_STAGE_2_BLIT_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
@@ -711,6 +753,7 @@ bool Viewer::frame() {
   ImGui_ImplVulkan_NewFrame();
   ImGui_ImplGlfw_NewFrame();
   ImGui::NewFrame();
+  pointerInput();
   updateCamera(seconds);
   if (!ImGui::GetIO().WantCaptureKeyboard) {
     if (ImGui::IsKeyPressed(ImGui::GetKeyIndex(ImGuiKey_Escape)))
@@ -773,6 +816,7 @@ bool Viewer::frame() {
   ++v.frame;
   ++presented_;
   if (capture) v.captureNext = false;
+  if (inspecting_) readInspection();
 
   // Honest frame time: wall clock from one presented frame to the next, waits included.
   auto end = std::chrono::steady_clock::now();
@@ -786,143 +830,14 @@ bool Viewer::frame() {
   return true;
 }
 
+void Viewer::defer(std::function<void()> action) {
+  vk_->pending.push_back(std::move(action));
+}
+
 void Viewer::run() {
   while (frame()) {
   }
   waitIdle();
-}
-
-void Viewer::drawUi() {
-  Vulkan& v = *vk_;
-  ImGui::SetNextWindowPos(ImVec2(8, 8), ImGuiCond_FirstUseEver);
-  ImGui::SetNextWindowSize(ImVec2(360, 0), ImGuiCond_FirstUseEver);
-  ImGui::Begin("guidegraph");
-  ImGui::Text("%s, %ux%u", device_->name().c_str(), width_, height_);
-  ImGui::Text("frame %llu since reset, %llu presented", (unsigned long long)graph_->frameIndex(),
-              (unsigned long long)presented_);
-  ImGui::Text("frame time %.2f ms (mean %.2f ms, %.1f fps), wall clock", cpuFrameMs_,
-              averageFrameMs_, averageFrameMs_ > 0.0 ? 1000.0 / averageFrameMs_ : 0.0);
-  ImGui::Text("GPU %.2f ms (timestamps of frame %u back)", graph_->lastFrameMs(), kFramesInFlight);
-  size_t messages = device_->validationMessages().size();
-  if (messages) ImGui::TextColored(ImVec4(1, 0.4f, 0.4f, 1), "%zu validation messages", messages);
-
-  std::string graphName = graphFile_.filename().string();
-  if (ImGui::BeginCombo("graph", graphName.c_str())) {
-    for (const auto& g : graphs_) {
-      bool selected = g == graphFile_;
-      if (ImGui::Selectable(g.filename().string().c_str(), selected) && !selected)
-        v.pending.push_back([this, g] { switchGraph(g); });
-    }
-    ImGui::EndCombo();
-  }
-  if (ImGui::BeginCombo("output", displayed_.c_str())) {
-    for (const auto& o : displayableOutputs()) {
-      if (ImGui::Selectable(o.c_str(), o == displayed_))
-        v.pending.push_back([this, o] { selectOutput(o); });
-    }
-    ImGui::EndCombo();
-  }
-  if (ImGui::Button("reset (F5)")) v.pending.push_back([this] { resetAccumulation(); });
-  ImGui::SameLine();
-  if (ImGui::Button("screenshot (F2)"))
-    v.pending.push_back([this] { screenshot("screenshot-" + std::to_string(presented_)); });
-  ImGui::SameLine();
-  ImGui::TextDisabled("Tab hides");
-
-  if (ImGui::CollapsingHeader("camera", ImGuiTreeNodeFlags_DefaultOpen)) {
-    int mode = int(mode_);
-    bool changed = ImGui::RadioButton("fly", &mode, 0);
-    ImGui::SameLine();
-    changed |= ImGui::RadioButton("orbit", &mode, 1);
-    ImGui::SameLine();
-    if (!scene_->cameraPath.empty()) changed |= ImGui::RadioButton("path", &mode, 2);
-    if (changed) v.pending.push_back([this, mode] { setCameraMode(CameraMode(mode)); });
-    ImGui::SliderFloat("speed (m/s)", &speed_, 0.01f, 100.0f, "%.2f", ImGuiSliderFlags_Logarithmic);
-    ImGui::TextDisabled(mode_ == CameraMode::Fly ? "WASD, Q/E, right drag looks, Shift x5"
-                                                 : "left drag orbits, wheel zooms");
-    if (ImGui::Button("scene camera")) v.pending.push_back([this] { setCamera(scene_->camera); });
-  }
-
-  if (ImGui::CollapsingHeader("GPU timings", ImGuiTreeNodeFlags_DefaultOpen) &&
-      !timingHistory_.empty()) {
-    for (const PassTiming& latest : timingHistory_.back()) {
-      std::vector<float> values;
-      float mean = 0.0f, peak = 0.0f;
-      for (const auto& frameTimings : timingHistory_) {
-        for (const PassTiming& t : frameTimings) {
-          if (t.pass == latest.pass) values.push_back(float(t.ms));
-        }
-      }
-      for (float x : values) {
-        mean += x;
-        peak = std::max(peak, x);
-      }
-      mean /= float(std::max<size_t>(1, values.size()));
-      std::string label = latest.pass + " " + std::to_string(mean).substr(0, 6) + " ms";
-      ImGui::PlotHistogram(label.c_str(), values.data(), int(values.size()), 0, nullptr, 0.0f,
-                           peak * 1.1f + 1e-3f, ImVec2(180, 28));
-    }
-  }
-
-  if (ImGui::CollapsingHeader("parameters", ImGuiTreeNodeFlags_DefaultOpen)) {
-    std::vector<std::string> culled = graph_->culledPasses();
-    for (const GraphDesc::Pass& p : graph_->desc().passes) {
-      const PassInfo* info = registry_->find(p.type);
-      if (!info || info->schema.params().empty()) continue;
-      bool isCulled = std::find(culled.begin(), culled.end(), p.name) != culled.end();
-      std::string header = p.name + " (" + p.type + ")" + (isCulled ? " culled" : "");
-      if (!ImGui::TreeNode(header.c_str())) continue;
-      const Params& params = graph_->pass(p.name).params();
-      for (const ParamDesc& d : info->schema.params()) {
-        std::string label = d.name + (d.recompiles ? " *" : "") + "##" + p.name;
-        const Json& value = params.get(d.name);
-        Json changed;
-        switch (d.type) {
-          case ParamType::Bool: {
-            bool b = value.get<bool>();
-            if (ImGui::Checkbox(label.c_str(), &b)) changed = b;
-            break;
-          }
-          case ParamType::Int: {
-            int i = value.get<int>();
-            int lo = d.min ? int(*d.min) : -1000000, hi = d.max ? int(*d.max) : 1000000;
-            bool edited = hi - lo <= 64 ? ImGui::SliderInt(label.c_str(), &i, lo, hi)
-                                        : ImGui::DragInt(label.c_str(), &i, 1.0f, lo, hi);
-            if (edited) changed = std::clamp(i, lo, hi);
-            break;
-          }
-          case ParamType::Float: {
-            float f = value.get<float>();
-            float lo = d.min ? float(*d.min) : -1e6f, hi = d.max ? float(*d.max) : 1e6f;
-            bool edited = hi - lo <= 100.0f
-                              ? ImGui::SliderFloat(label.c_str(), &f, lo, hi)
-                              : ImGui::DragFloat(label.c_str(), &f,
-                                                 std::max(0.001f, std::abs(f) * 0.01f), lo, hi);
-            if (edited) changed = double(std::clamp(f, lo, hi));
-            break;
-          }
-          case ParamType::Choice: {
-            std::string current = value.get<std::string>();
-            if (ImGui::BeginCombo(label.c_str(), current.c_str())) {
-              for (const std::string& c : d.choices) {
-                if (ImGui::Selectable(c.c_str(), c == current) && c != current) changed = c;
-              }
-              ImGui::EndCombo();
-            }
-            break;
-          }
-        }
-        if (ImGui::IsItemHovered() && !d.doc.empty()) ImGui::SetTooltip("%s", d.doc.c_str());
-        if (!changed.is_null()) {
-          std::string pass = p.name, param = d.name;
-          v.pending.push_back([this, pass, param, changed] { setParam(pass, param, changed); });
-        }
-      }
-      ImGui::TreePop();
-    }
-  }
-  if (!status_.empty()) ImGui::TextWrapped("%s", status_.c_str());
-  ImGui::End();
 }
 
 }  // namespace guidegraph::viewer

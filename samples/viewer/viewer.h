@@ -11,10 +11,13 @@
 #include <chrono>
 #include <deque>
 #include <filesystem>
+#include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "GuideDebug/guide_probe.h"
 #include "guidegraph/graph.h"
 #include "guidegraph/scene.h"
 
@@ -35,14 +38,18 @@ struct ViewerOptions {
   uint32_t width = 960;
   uint32_t height = 540;
   bool validation = false;
-  bool ui = true;      // draw the ImGui panel
-  bool vsync = false;  // FIFO presentation; otherwise the fastest mode the surface has
+  bool ui = true;            // draw the ImGui panel
+  bool vsync = false;        // FIFO presentation; otherwise the fastest mode the surface has
+  float renderScale = 1.0f;  // the graphs' size over the window's, 0.25 to 1
+  std::filesystem::path splitGraph;  // non-empty: start in split view with this graph on the right
 };
 
 enum class CameraMode { Fly, Orbit, Path };
 
 class Viewer {
  public:
+  static constexpr float kMinRenderScale = 0.25f;
+  static constexpr uint32_t kFramesInFlight = 2;
   explicit Viewer(const ViewerOptions& options);
   ~Viewer();
   Viewer(const Viewer&) = delete;
@@ -78,6 +85,39 @@ class Viewer {
   std::vector<float> capturePresented();
   void setUiVisible(bool visible) { ui_ = visible; }
 
+  // ---- Render scale: the graphs render at this fraction of the window's size (clamped to
+  // 0.25 to 1) and are scaled up to it, so that a software device stays interactive.
+  void setRenderScale(float scale);
+  float renderScale() const { return renderScale_; }
+  // The graphs' size for the current window and scale.
+  uint32_t renderWidth() const;
+  uint32_t renderHeight() const;
+
+  // ---- Split view: a second graph on the same camera, the main graph left of a draggable
+  // divider and this one right of it (PT | PG). Both render every frame.
+  void setSplit(const std::filesystem::path& graph);
+  void clearSplit();
+  // The divider's place as a fraction of the width (clamped to [0, 1]).
+  void setSplitPosition(float position);
+  float splitPosition() const { return splitPosition_; }
+  Graph* splitGraph() { return split_.get(); }
+  const std::filesystem::path& splitGraphFile() const { return splitFile_; }
+  // The split graph's output on the right; by default the one displayed on the left.
+  void selectSplitOutput(const std::string& passDotPort);
+  const std::string& splitOutput() const { return splitDisplayed_; }
+
+  // ---- Guide inspector (needs a GuideDebug pass, as in graphs/pg_debug.json). Inspects a
+  // pixel of the graph's image (render-size coordinates); from the next frame on,
+  // inspection() holds what the guide learned there. Ctrl + left click in the window does
+  // the same at the cursor.
+  void inspectPixel(int x, int y);
+  void stopInspecting();
+  const std::optional<GuideProbe>& inspection() const { return inspection_; }
+  // The graph's GuideDebug pass ("" when it has none).
+  std::string guideDebugPass() const;
+  // The graph pixel under a window position (framebuffer pixels), as the inspector uses it.
+  std::pair<int, int> graphPixelAt(double windowX, double windowY) const;
+
   // ---- State.
   Graph& graph() { return *graph_; }
   Device& device() { return *device_; }
@@ -105,7 +145,13 @@ class Viewer {
   void createUi();
   void loadGraph(const std::filesystem::path& file);
   void drawUi();
+  void drawInspector();
+  // Runs a UI action between frames, never while the panel still refers to the old graph.
+  void defer(std::function<void()> action);
+  void pointerInput();
   void updateCamera(float seconds);
+  std::unique_ptr<Graph> makeGraph(const std::filesystem::path& file);
+  void readInspection();
   void waitIdle();
   void record(uint32_t imageIndex, bool capture);
 
@@ -140,6 +186,17 @@ class Viewer {
   double cpuFrameMs_ = 0.0, averageFrameMs_ = 0.0;
   std::deque<std::vector<PassTiming>> timingHistory_;
   std::string status_;
+  // Render scale, split view and inspector.
+  float renderScale_ = 1.0f;
+  std::unique_ptr<Graph> split_;
+  std::filesystem::path splitFile_;
+  std::string splitDisplayed_;
+  float splitPosition_ = 0.5f;
+  bool draggingDivider_ = false;
+  bool inspecting_ = false;
+  int inspectX_ = -1, inspectY_ = -1;
+  std::optional<GuideProbe> inspection_;
+  int inspectorView_ = 2;  // which density the inspector paints (GuideProbe::Density order)
 };
 
 }  // namespace viewer
