@@ -122,7 +122,7 @@ struct Graph::Impl {
   void createResources(const GraphDesc& desc);
   void allocate();
   void compilePasses();
-  void recordFrame(VkCommandBuffer cmd, uint64_t frame);
+  void recordFrame(VkCommandBuffer cmd, uint64_t frame, FrameStart start = FrameStart::NewFrame);
   PortDesc importPort(const GraphDesc& desc, const std::string& name, const std::string& path);
   // An import's history copy is always textures[1]: the host's image is the current value.
   Texture& current(Resource& r, uint64_t frame) {
@@ -891,7 +891,7 @@ void exitBarrier(VkCommandBuffer cmd, Texture* texture, Buffer* buffer, const Re
 
 }  // namespace
 
-void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame) {
+void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame, FrameStart start) {
   Impl& g = *this;
   // Host resources: take this frame's bindings and start from the state the host left them in.
   for (size_t i = 0; i < g.importStates.size(); ++i) {
@@ -914,7 +914,7 @@ void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame) {
       r.buffers[0].state = state.buffer.entry;
     }
   }
-  g.device.beginFrame();
+  if (start == FrameStart::NewFrame) g.device.beginFrame();
   VkQueryPool queries = VK_NULL_HANDLE;
   if (!g.queryPools.empty()) {
     g.lastQuerySlot = size_t(g.recorded % g.queryPools.size());
@@ -1104,14 +1104,14 @@ void Graph::readTimings(bool wait) {
   frameMs_ = double(stamps.back() - stamps.front()) * toMs;
 }
 
-void Graph::record(VkCommandBuffer cmd) {
+void Graph::record(VkCommandBuffer cmd, FrameStart start) {
   Impl& g = *impl_;
   // The frame that last used this frame's query pool has completed (framesInFlight contract).
   if (!g.queryPools.empty()) {
     g.lastQuerySlot = size_t(g.recorded % g.queryPools.size());
     readTimings(false);
   }
-  g.recordFrame(cmd, frame_);
+  g.recordFrame(cmd, frame_, start);
   g.historyValid = true;
   g.previousCamera = g.camera;
   g.hasPreviousCamera = true;

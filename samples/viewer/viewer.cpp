@@ -673,7 +673,7 @@ void Viewer::record(uint32_t imageIndex, bool capture) {
   graph_->record(cmd);
   if (split_) {
     split_->setCamera(camera_);
-    split_->record(cmd);
+    split_->record(cmd, FrameStart::SameFrame);
   }
 
   // The displayed output, scaled into the swapchain image (nearest: a reduced render scale

@@ -146,6 +146,9 @@ struct MemoryReport {
   uint32_t aliasSlots = 0;
 };
 
+// Whether Graph::record() begins a new frame of the device's per-frame state.
+enum class FrameStart { NewFrame, SameFrame };
+
 class Graph {
  public:
   // Validates `desc` against the registry's schemas and reflections and builds everything.
@@ -163,7 +166,10 @@ class Graph {
   // graph work must be submitted to that queue in the order they were recorded. Every import
   // must be bound. Before the call the GPU must have finished the frame recorded
   // Device::framesInFlight() record() calls earlier. Timings then lag by that many frames.
-  void record(VkCommandBuffer cmd);
+  // A host that records several graphs into one frame of its own (the viewer's split view)
+  // passes FrameStart::SameFrame for all but the first, so that they count as one frame of
+  // the device's per-frame state.
+  void record(VkCommandBuffer cmd, FrameStart start = FrameStart::NewFrame);
   // Binds a host resource to an import of the graph; throws if the name, kind, format or size
   // do not match. Binding again (a new swapchain image, a resized target) replaces it.
   void bindImport(const std::string& name, const ExternalTexture& texture);
