@@ -14,6 +14,7 @@ add_executable(guidegraph_tests
   params_test.cpp
   json_schema_test.cpp
   guide_debug_test.cpp
+  graph_desc_header_test.cpp
   pathtrace_test.cpp
   reference_cache_test.cpp
   harness.cpp

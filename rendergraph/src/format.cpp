@@ -1,4 +1,5 @@
 #include "guidegraph/format.h"
+#include "guidegraph/resource.h"
 
 #include <array>
 

@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "guidegraph/error.h"
-#include "guidegraph/graph.h"
+#include "guidegraph/graph_desc.h"
 #include "json_text.h"
 
 namespace guidegraph {

@@ -1,13 +1,15 @@
-// Texel formats the graph knows. Shaders name them by their GLSL image format qualifier.
+// Texel formats the graph knows, and the two kinds of resource. Shaders name formats by their
+// GLSL image format qualifier. No Vulkan here, so that graph descriptions can be read without
+// it (toVkFormat is in resource.h).
 #pragma once
-
-#include <vulkan/vulkan.h>
 
 #include <cstdint>
 #include <optional>
 #include <string_view>
 
 namespace guidegraph {
+
+enum class ResourceKind { Texture, Buffer };
 
 enum class Format : uint8_t {
   Unknown,  // on an input: accepts any format
@@ -26,7 +28,6 @@ enum class Format : uint8_t {
 
 std::string_view formatName(Format format);
 std::optional<Format> parseFormat(std::string_view name);
-VkFormat toVkFormat(Format format);
 uint32_t bytesPerTexel(Format format);
 uint32_t channelCount(Format format);
 bool isFloatFormat(Format format);  // float or unorm: written to EXR/PNG as float

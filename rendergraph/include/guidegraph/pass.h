@@ -21,7 +21,6 @@ class ShaderLibrary;
 class GpuScene;
 
 enum class PortDirection { Input, Output, Internal };
-enum class ResourceKind { Texture, Buffer };
 
 // How a pass touches a texture; the graph derives usage flags, layouts and barriers from it.
 enum class TextureUse { Storage, Sampled, ColorAttachment, DepthAttachment };

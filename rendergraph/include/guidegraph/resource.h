@@ -14,6 +14,8 @@
 
 namespace guidegraph {
 
+VkFormat toVkFormat(Format format);
+
 class Device;
 
 // Where a resource was last used, so the graph can insert the barrier the next use needs.
