@@ -4,6 +4,9 @@ add_library(guidegraph SHARED
   src/format.cpp
   src/gpu_scene.cpp
   src/graph.cpp
+  src/graph_compile.cpp
+  src/graph_execute.cpp
+  src/graph_validate.cpp
   src/graph_desc.cpp
   src/json_text.cpp
   src/image_io.cpp

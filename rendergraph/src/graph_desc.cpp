@@ -1,5 +1,7 @@
 // Parsing graph JSON into a GraphDesc. Structure only: pass types and ports are checked when
 // the graph is compiled against a registry.
+#include "guidegraph/graph_desc.h"
+
 #include <algorithm>
 #include <fstream>
 #include <regex>
@@ -7,7 +9,6 @@
 #include <sstream>
 
 #include "guidegraph/error.h"
-#include "guidegraph/graph_desc.h"
 #include "json_text.h"
 
 namespace guidegraph {
