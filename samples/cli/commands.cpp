@@ -108,9 +108,13 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
+std::filesystem::path executableDir() {
+  std::error_code ec;
+  return std::filesystem::read_symlink("/proc/self/exe", ec).parent_path();
+}
+
 std::string graphsDir() {
-  std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe").parent_path();
-  std::filesystem::path installed = exe / ".." / "share" / "guidegraph" / "graphs";
+  std::filesystem::path installed = executableDir() / ".." / "share" / "guidegraph" / "graphs";
   if (std::filesystem::is_directory(installed)) return installed.lexically_normal().string();
   return GUIDEGRAPH_SOURCE_GRAPH_DIR;
 }
@@ -124,8 +128,7 @@ std::string scriptPath(const std::string& name) {
 }
 
 std::string passesDir() {
-  std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe").parent_path();
-  std::filesystem::path installed = exe / ".." / "share" / "guidegraph" / "shaders";
+  std::filesystem::path installed = executableDir() / ".." / "share" / "guidegraph" / "shaders";
   if (std::filesystem::is_directory(installed)) return installed.lexically_normal().string();
   return (std::filesystem::path(GUIDEGRAPH_SOURCE_GRAPH_DIR) / ".." / "passes")
       .lexically_normal()

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -55,6 +56,14 @@ void applyParams(GraphDesc& desc, const std::vector<std::string>& params, PassRe
 // Median of timings (0 for none): what every reported time is.
 double median(std::vector<double> values);
 
+// Passes a bench adds to a graph to measure it are named "bench..."; their time is not the
+// graph's.
+inline bool isBenchPass(const std::string& name) {
+  return name.rfind("bench", 0) == 0;
+}
+
+// The folder of the running executable (/proc/self/exe).
+std::filesystem::path executableDir();
 // The folder of the shipped graphs (source tree or installed share folder).
 std::string graphsDir();
 // The shader sources (passes/), part of reference cache keys.

@@ -118,10 +118,6 @@ GraphDesc flickerGraph(GraphDesc desc, const Targets& t) {
   return desc;
 }
 
-bool isBenchPass(const std::string& name) {
-  return name.rfind("bench", 0) == 0;
-}
-
 // Mean over pixels and RGB of |a - b| (rgba texels).
 double meanAbsDifference(const std::vector<float>& a, const std::vector<float>& b) {
   if (a.size() != b.size() || a.empty()) return NAN;

@@ -223,9 +223,7 @@ int main(int argc, char** argv) {
     if (*graphCmd) return guidegraph::cli::graph(common, graphFile, graphSize, dot, graphScene);
     if (*passesCmd) return guidegraph::cli::passes(common, markdown, jsonSchema);
     if (*viewCmd) {
-      std::error_code ec;
-      auto exe =
-          std::filesystem::read_symlink("/proc/self/exe", ec).parent_path() / "guidegraph-view";
+      auto exe = guidegraph::cli::executableDir() / "guidegraph-view";
       std::vector<std::string> args = viewCmd->remaining();
       std::vector<char*> argvView{const_cast<char*>(exe.c_str())};
       for (std::string& a : args) argvView.push_back(a.data());

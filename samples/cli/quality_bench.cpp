@@ -265,10 +265,6 @@ std::vector<uint32_t> mostImprovedWindow(const std::vector<float>& reference,
   return window;
 }
 
-bool isBenchPass(const std::string& name) {
-  return name.rfind("bench", 0) == 0;
-}
-
 struct Row {
   std::string kind, scene, config, camera;
   uint32_t frame = 0, spp = 0;
