@@ -1,6 +1,8 @@
 // ShaderLibrary: includes, defines, errors as file:line, the SPIR-V cache and reflection.
 #include <fstream>
 
+#include "guidegraph/resource.h"
+#include "harness.h"
 #include "test_common.h"
 
 namespace guidegraph::test {
@@ -140,6 +142,47 @@ TEST_F(Shaders, ProgramRejectsWrongBindings) {
   } wrong{};
   EXPECT_THROW(program.setConstants(wrong), Error);
   device.clearValidationMessages();
+}
+
+}  // namespace
+}  // namespace guidegraph::test
+
+namespace guidegraph::test {
+namespace {
+
+class NamedPushConstants : public GraphTest {};
+
+TEST_F(NamedPushConstants, ParametersFillTheMembersOfTheirName) {
+  ComputeProgram program(device, *shaders, "harness/push_constants.comp");
+  std::vector<std::string> names;
+  for (const PushConstantMember& m : program.reflection().pushConstants) names.push_back(m.name);
+  EXPECT_THAT(names, ::testing::ElementsAre("exposure", "bounces", "enabled", "mode", "jitter",
+                                            "hostOnly"));
+  ParamSchema schema;
+  schema.addFloat("exposure", 0.0, -20.0, 20.0, "");
+  schema.addInt("bounces", 4, -8, 64, "");
+  schema.addBool("enabled", false, "");
+  schema.addChoice("mode", "a", {"a", "b", "c"}, "");
+  schema.addFloat("jitter", 0.5, 0.0, 1.0, "");  // a vec2 member: ignored
+  schema.addInt("unused", 1, 0, 2, "");          // no member: ignored
+  Params params(&schema, {{"exposure", -1.5},
+                          {"bounces", -3},
+                          {"enabled", true},
+                          {"mode", "c"},
+                          {"jitter", 0.5},
+                          {"unused", 1}});
+  program.setConstants(params);
+  program.setConstant("hostOnly", 7);
+  EXPECT_THAT([&] { program.setConstant("nothere", 1); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("no push constant named")));
+  EXPECT_THAT([&] { program.setConstant("hostOnly", -1); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("does not fit")));
+  EXPECT_THROW(program.setConstant("bounces", 0.5), Error);
+  HostBuffer echo(device, 6 * sizeof(float));
+  program.set("echo", echo.buffer());
+  dispatchAndWait(device, program, 1);
+  EXPECT_THAT(echo.read<float>(6), ::testing::ElementsAre(-1.5f, -3.0f, 1.0f, 2.0f, 0.0f, 7.0f));
+  for (const auto& m : device.validationMessages()) ADD_FAILURE() << m.text;
 }
 
 }  // namespace

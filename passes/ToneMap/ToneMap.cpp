@@ -1,5 +1,4 @@
 // HDR to display: exposure, a tone curve, then sRGB encoding into an 8-bit texture.
-#include <cmath>
 #include <memory>
 
 #include "common/format_defines.h"
@@ -34,17 +33,7 @@ class ToneMap : public RenderPass {
   }
 
   void execute(ExecuteContext& ctx) override {
-    std::string op = params().getString("operator");
-    struct {
-      float scale, whitePoint;
-      uint32_t op, srgb;
-    } constants{std::exp2(params().getFloat("exposure")), params().getFloat("whitePoint"),
-                op == "linear"     ? 0u
-                : op == "reinhard" ? 1u
-                : op == "aces"     ? 2u
-                                   : 3u,
-                params().getBool("srgb") ? 1u : 0u};
-    program_->setConstants(constants);
+    program_->setConstants(params());
     program_->set("inputImage", ctx.texture("input"));
     program_->set("outputImage", ctx.texture("output"));
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);

@@ -1,6 +1,7 @@
 #include <spirv_cross/spirv_cross_c.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <memory>
 
@@ -44,6 +45,42 @@ struct SpvcContext {
   SpvcContext() { spvc_context_create(&context); }
   ~SpvcContext() { spvc_context_destroy(context); }
 };
+
+}  // namespace
+
+namespace {
+
+std::vector<PushConstantMember> reflectPushConstants(spvc_compiler compiler, spvc_type_id blockId) {
+  std::vector<PushConstantMember> members;
+  spvc_type block = spvc_compiler_get_type_handle(compiler, blockId);
+  for (unsigned i = 0; i < spvc_type_get_num_member_types(block); ++i) {
+    spvc_type member = spvc_compiler_get_type_handle(compiler, spvc_type_get_member_type(block, i));
+    PushConstantMember m;
+    m.name = spvc_compiler_get_member_name(compiler, blockId, i);
+    unsigned offset = 0;
+    spvc_compiler_type_struct_member_offset(compiler, block, i, &offset);
+    m.offset = offset;
+    m.components = spvc_type_get_vector_size(member);
+    bool scalarOrVector =
+        spvc_type_get_columns(member) == 1 && spvc_type_get_num_array_dimensions(member) == 0;
+    switch (spvc_type_get_basetype(member)) {
+      case SPVC_BASETYPE_FP32:
+        m.kind = PushConstantMember::Kind::Float;
+        break;
+      case SPVC_BASETYPE_INT32:
+        m.kind = PushConstantMember::Kind::Int;
+        break;
+      case SPVC_BASETYPE_UINT32:
+        m.kind = PushConstantMember::Kind::Uint;
+        break;
+      default:
+        scalarOrVector = false;
+    }
+    // Other members (matrices, arrays, structs) are written as bytes by their pass.
+    if (scalarOrVector) members.push_back(m);
+  }
+  return members;
+}
 
 }  // namespace
 
@@ -122,6 +159,7 @@ ShaderReflection reflectSpirv(const std::vector<uint32_t>& spirv, const std::str
     spvc_compiler_get_declared_struct_size(
         compiler, spvc_compiler_get_type_handle(compiler, push[0].base_type_id), &size);
     reflection.pushConstantSize = uint32_t(size);
+    reflection.pushConstants = reflectPushConstants(compiler, push[0].base_type_id);
   }
   for (uint32_t axis = 0; axis < 3; ++axis) {
     reflection.workgroupSize[axis] =
@@ -239,6 +277,58 @@ void ShaderProgram::setConstantBytes(const void* data, uint32_t size) {
                 " bytes in the shader but " + std::to_string(size) + " on the host");
   }
   std::memcpy(constants_.data(), data, size);
+}
+
+void ShaderProgram::setConstant(const std::string& member, double value) {
+  auto it = std::find_if(reflection_.pushConstants.begin(), reflection_.pushConstants.end(),
+                         [&](const PushConstantMember& m) { return m.name == member; });
+  if (it == reflection_.pushConstants.end())
+    throw Error(name_ + ": no push constant named '" + member + "'");
+  uint8_t* at = constants_.data() + it->offset;
+  switch (it->kind) {
+    case PushConstantMember::Kind::Float: {
+      float f = float(value);
+      std::memcpy(at, &f, 4);
+      return;
+    }
+    case PushConstantMember::Kind::Int:
+    case PushConstantMember::Kind::Uint: {
+      bool isUint = it->kind == PushConstantMember::Kind::Uint;
+      if (value != std::floor(value) || (isUint && value < 0.0) || std::abs(value) > 2147483647.0)
+        throw Error(name_ + ": push constant '" + member + "' is " +
+                    (isUint ? "a uint" : "an int") + "; " + std::to_string(value) +
+                    " does not fit it");
+      int32_t i = int32_t(value);
+      std::memcpy(at, &i, 4);
+      return;
+    }
+  }
+}
+
+void ShaderProgram::setConstants(const Params& params) {
+  const ParamSchema* schema = params.schema();
+  if (!schema) return;
+  for (const PushConstantMember& m : reflection_.pushConstants) {
+    const ParamDesc* d = schema->find(m.name);
+    if (!d || m.components != 1) continue;
+    switch (d->type) {
+      case ParamType::Bool:
+        setConstant(m.name, params.getBool(m.name) ? 1.0 : 0.0);
+        break;
+      case ParamType::Int:
+        setConstant(m.name, double(params.getInt(m.name)));
+        break;
+      case ParamType::Float:
+        setConstant(m.name, double(params.getFloat(m.name)));
+        break;
+      case ParamType::Choice: {
+        const std::string value = params.getString(m.name);
+        auto c = std::find(d->choices.begin(), d->choices.end(), value);
+        setConstant(m.name, double(c - d->choices.begin()));
+        break;
+      }
+    }
+  }
 }
 
 void ShaderProgram::growPool(PoolSet& set) {
@@ -387,6 +477,11 @@ ShaderReflection mergeReflections(const ShaderReflection& a, const ShaderReflect
   std::sort(merged.bindings.begin(), merged.bindings.end(),
             [](const ShaderBinding& x, const ShaderBinding& y) { return x.binding < y.binding; });
   merged.pushConstantSize = std::max(a.pushConstantSize, b.pushConstantSize);
+  for (const PushConstantMember& m : b.pushConstants) {
+    bool known = std::any_of(merged.pushConstants.begin(), merged.pushConstants.end(),
+                             [&](const PushConstantMember& x) { return x.name == m.name; });
+    if (!known) merged.pushConstants.push_back(m);
+  }
   return merged;
 }
 

@@ -64,6 +64,7 @@ class Params {
   const Json& get(const std::string& name) const;
   void set(const std::string& name, Json value);
   const Json& values() const { return values_; }
+  const ParamSchema* schema() const { return schema_; }
 
  private:
   const ParamSchema* schema_ = nullptr;

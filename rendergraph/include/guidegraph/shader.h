@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "guidegraph/format.h"
+#include "guidegraph/params.h"
 
 namespace guidegraph {
 
@@ -33,9 +34,19 @@ struct ShaderBinding {
   bool writable = false;                 // storage images and buffers not declared readonly
 };
 
+// A scalar or vector member of the push-constant block.
+struct PushConstantMember {
+  enum class Kind { Float, Int, Uint };
+  std::string name;
+  uint32_t offset = 0;
+  Kind kind = Kind::Float;
+  uint32_t components = 1;
+};
+
 struct ShaderReflection {
   std::vector<ShaderBinding> bindings;
   uint32_t pushConstantSize = 0;
+  std::vector<PushConstantMember> pushConstants;  // in declaration order
   uint32_t workgroupSize[3] = {1, 1, 1};
 };
 
@@ -99,6 +110,14 @@ class ShaderProgram {
     setConstantBytes(&constants, sizeof(T));
   }
   void setConstantBytes(const void* data, uint32_t size);
+  // Push constants by member name, so that no pass writes the GLSL block again as a C++
+  // struct: every member named like a parameter of `params` takes its value (bool: 0 or 1,
+  // choice: the index of the choice in its schema, int, float), converted to the member's
+  // type. Members no parameter names are left as they are, for setConstant.
+  void setConstants(const Params& params);
+  // One member by name; throws naming the shader when it has no such member, or when the
+  // value does not fit it (a negative value for a uint, a fraction for an integer).
+  void setConstant(const std::string& member, double value);
   // Whether the shader declares a descriptor of this name (optional bindings, e.g. scene).
   bool has(const std::string& name) const;
 
