@@ -25,12 +25,14 @@ add_executable(guidegraph_tests
   scene/error_tests.cpp
   scene/input_limits_tests.cpp
   scene/generated_scene_tests.cpp
+  scene/glass_tests.cpp
   scene/real_scene_tests.cpp
   scene/test_util.cpp
   embed_test.cpp
   mixture_train_window_test.cpp
   reproject_pass_test.cpp
   guided_bias_test.cpp
+  glass_render_test.cpp
   reliability_test.cpp
   fuzz_regressions_test.cpp
   ceiling_fit_test.cpp

@@ -31,7 +31,10 @@ constexpr Channel kChannels[] = {
      "shading normal (normal-mapped), facing the camera; w: material index + 1"},
     {"faceNormalW", Format::RGBA32F, "geometric normal, facing the camera"},
     {"baseColor", Format::RGBA16F, "glTF base colour (rgb) and metallic (a)"},
-    {"specRough", Format::RGBA16F, "x: KHR_materials_specular factor, y: perceptual roughness"},
+    {"specRough", Format::RGBA16F,
+     "x: KHR_materials_specular factor, y: perceptual roughness, z: KHR_materials_transmission "
+     "factor, w: index of refraction beyond the surface over the camera side's (ior entering a "
+     "front face, 1 / ior leaving a back face)"},
     {"emissive", Format::RGBA16F, "radiance emitted towards the camera"},
     {"mvec", Format::RG32F, "motion vector: previous minus current position in UV units"},
     {"linearZ", Format::RG32F, "x: view-space depth, y: its screen-space derivative"},

@@ -40,7 +40,8 @@ void main() {
   normW = vec4(s.shadingNormal, float(sceneTriangle(triangle).w) + 1.0);
   faceNormalW = vec4(s.geometricNormal, 0.0);
   baseColor = vec4(s.baseColor, s.metallic);
-  specRough = vec4(s.specular, s.roughness, 0.0, 0.0);
+  // z, w: glass (KHR_materials_transmission) and the relative index the camera ray meets.
+  specRough = vec4(s.specular, s.roughness, s.transmission, s.eta);
   emissive = vec4(emittedRadiance(s), 1.0);
   mvec = ndcToUv(inPreviousClip.xy / inPreviousClip.w) - ndcToUv(inClip.xy / inClip.w);
   float depth = dot(inPosition - frameData.cameraPosition.xyz, frameData.cameraForward.xyz);

@@ -1,7 +1,16 @@
 #version 460
 // One path per pixel from the G-buffer's first hit: BSDF sampling with next-event estimation
 // and MIS (power heuristic), Russian roulette, and the first bounce's VPL for guiding.
-#include "common/brdf.glsl"
+//
+// Glass (common/bsdf.glsl's transmissive lobe) is never guided, as Derevyannykh et al. 2022 do
+// for transparent materials: the mixture's Gaussians live on the upper hemisphere's square,
+// and transmitted light arrives from below. A pixel whose first hit transmits samples the BSDF
+// only (pi treated as 0) and writes no VPL, so neither its own lobes nor its neighbours' learn
+// from directions through glass; a vertex after it that transmits ignores the world guide and
+// gives it no sample. Smooth glass is a delta: next-event estimation cannot reach through it
+// (shadow rays stop at glass too), light behind it arrives by BSDF sampling alone, with MIS
+// weight 1 (an infinite pdf) at the emitter.
+#include "common/bsdf.glsl"
 #include "common/frame.glsl"
 #include "common/guiding.glsl"
 #include "common/random.glsl"
@@ -104,28 +113,40 @@ Strategy brdfStrategy() {
   return s;
 }
 
-// The density with which the strategy samples a direction (what MIS weighs against).
-float scatterPdf(Strategy st, BrdfParams m, vec3 woLocal, vec3 wiLocal) {
+// The density with which the strategy samples a direction (what MIS weighs against). Guided
+// and uniform strategies are only ever given opaque surfaces.
+float scatterPdf(Strategy st, BsdfParams m, vec3 woLocal, vec3 wiLocal) {
   if (st.kind == STRATEGY_UNIFORM) return wiLocal.z > 0.0 ? INV_TWO_PI : 0.0;
   if (st.kind == STRATEGY_GUIDED) {
-    return guidedMixturePdf(st.lobes, m, woLocal, wiLocal, st.lobeFromLocal);
+    return guidedMixturePdf(st.lobes, m.brdf, woLocal, wiLocal, st.lobeFromLocal);
   }
-  return brdfPdf(m, woLocal, wiLocal);
+  return bsdfPdf(m, woLocal, wiLocal);
+}
+
+// Whether a direction leaves on the side its local z claims: above the geometric normal for
+// reflection, below it for transmission. Where the shading normal disagrees, light would leak
+// through the surface (or reflect off its inside), so such directions carry nothing.
+bool leavesOnItsSide(vec3 direction, vec3 geometricNormal, float localZ) {
+  float side = dot(direction, geometricNormal);
+  return localZ > 0.0 ? side > 0.0 : (localZ < 0.0 && side < 0.0);
 }
 
 // Direct light at a surface by one light sample, MIS-weighted against the scattering strategy.
 // Returns f cos Le / pdf (times the MIS weight); diffuse and specular parts separately.
-void directLight(Surface s, BrdfParams m, Strategy strategy, vec3 woLocal, vec3 t, vec3 b,
+void directLight(Surface s, BsdfParams m, Strategy strategy, vec3 woLocal, vec3 t, vec3 b,
                  inout Rng rng, out vec3 diffuse, out vec3 specular) {
   diffuse = vec3(0.0);
   specular = vec3(0.0);
   vec4 u = vec4(rngNext(rng), rngNext(rng), rngNext(rng), rngNext(rng));
   LightSample ls = sampleLight(s.position, u);
-  if (!(ls.pdf > 0.0) || dot(ls.direction, s.geometricNormal) <= 0.0) return;
+  if (!(ls.pdf > 0.0)) return;
   vec3 wiLocal = toLocal(ls.direction, t, b, s.shadingNormal);
-  if (wiLocal.z <= 0.0) return;
+  // Only a transmissive surface sees lights behind it.
+  if (!leavesOnItsSide(ls.direction, s.geometricNormal, wiLocal.z)) return;
+  if (wiLocal.z < 0.0 && !bsdfTransmits(m)) return;
   vec3 fd, fs;
-  brdfEvalCosSplit(m, woLocal, wiLocal, fd, fs);
+  float bsdfPdfValue;
+  bsdfEvaluate(m, woLocal, wiLocal, fd, fs, bsdfPdfValue);
   if (all(equal(fd + fs, vec3(0.0)))) return;
   vec3 origin = offsetOrigin(s.position, s.geometricNormal, ls.direction);
   float tMax = ls.distance == kInfinity ? kInfinity : ls.distance * (1.0 - 1e-3);
@@ -134,7 +155,7 @@ void directLight(Surface s, BrdfParams m, Strategy strategy, vec3 woLocal, vec3 
   if (probeRecording) {
     probeLight = vec4(luminance((fd + fs) * ls.radiance) / ls.pdf, ls.delta ? -1.0 : ls.pdf,
                       hemisphereToSquareEqualArea(wiLocal));
-    probeLightBrdfPdf = brdfPdf(m, woLocal, wiLocal);
+    probeLightBrdfPdf = bsdfPdfValue;
   }
 #endif
   float weight = ls.delta ? 1.0 : powerHeuristic(ls.pdf, scatterPdf(strategy, m, woLocal, wiLocal));
@@ -143,26 +164,30 @@ void directLight(Surface s, BrdfParams m, Strategy strategy, vec3 woLocal, vec3 
   specular = fs * scale;
 }
 
-// Samples one scattering direction from the strategy: the mixture's, or the BRDF's own.
-// Returns false for a null sample; `weight` is f cos / pdf.
-bool sampleScatter(Strategy st, BrdfParams m, vec3 woLocal, vec3 u, out vec3 wiLocal,
-                   out float pdf, out vec3 weight, out bool guided) {
+// Samples one scattering direction from the strategy: the mixture's, or the BSDF's own.
+// Returns false for a null sample; `weight` is f cos / pdf. A delta sample (smooth glass) has
+// the probability of its event as pdf: MIS must treat its density as infinite.
+bool sampleScatter(Strategy st, BsdfParams m, vec3 woLocal, vec3 u, out vec3 wiLocal,
+                   out float pdf, out vec3 weight, out bool guided, out bool delta) {
   guided = false;
-  if (st.kind != STRATEGY_GUIDED) return brdfSample(m, woLocal, u, wiLocal, pdf, weight);
+  delta = false;
+  if (st.kind != STRATEGY_GUIDED) return bsdfSample(m, woLocal, u, wiLocal, pdf, weight, delta);
   weight = vec3(0.0);
-  if (!sampleGuidedMixture(st.lobes, m, woLocal, u, st.lobeFromLocal, wiLocal, pdf, guided))
+  if (!sampleGuidedMixture(st.lobes, m.brdf, woLocal, u, st.lobeFromLocal, wiLocal, pdf,
+                           guided))
     return false;
-  weight = brdfEvalCos(m, woLocal, wiLocal) / pdf;
+  weight = brdfEvalCos(m.brdf, woLocal, wiLocal) / pdf;
   return true;
 }
 
 #ifdef WORLD_GUIDING
 // The world cell's strategy at a vertex after the first hit, or the BRDF's where no trained
 // cell holds it (or the material is too smooth for a square Gaussian to describe).
-Strategy worldStrategy(Surface s, BrdfParams m, vec3 t, vec3 b) {
+Strategy worldStrategy(Surface s, BsdfParams m, vec3 t, vec3 b) {
   Strategy st = brdfStrategy();
   WorldGuideHeader h = worldCells.header;
-  if (!worldGuideValid(h) || m.roughness < pc.guidingMinRoughness) return st;
+  if (!worldGuideValid(h) || m.brdf.roughness < pc.guidingMinRoughness || bsdfTransmits(m))
+    return st;
   uint side = h.info.y;
   uint bin = worldNormalBin(s.geometricNormal, side);
   uvec2 key = worldCellKey(s.position, bin, h);
@@ -268,6 +293,8 @@ void main() {
   vec4 bm = imageLoad(baseColorMetallic, pixel);
   vec4 sr = imageLoad(specRough, pixel);
   BrdfParams m = brdfOf(bm.rgb, bm.a, sr.x, sr.y);
+  BsdfParams firstBsdf = bsdfOf(m, sr.z, sr.w);
+  bool firstTransmits = bsdfTransmits(firstBsdf);
   vec3 firstEmission = imageLoad(emissive, pixel).rgb;
   vec3 viewDir = normalize(s.position - frameData.cameraPosition.xyz);
 
@@ -288,7 +315,7 @@ void main() {
   // epoch and the material is rough enough for a square Gaussian to describe, else the BRDF.
   Strategy strategy = brdfStrategy();
 #ifdef GUIDED_FIRST_BOUNCE
-  if (m.roughness >= pc.guidingMinRoughness) {
+  if (m.roughness >= pc.guidingMinRoughness && !firstTransmits) {
     bool usable = true;
     float total = 0.0;
     for (int j = 0; j < GUIDING_LOBES; ++j) {
@@ -311,7 +338,7 @@ void main() {
 #ifdef UNIFORM_FIRST_BOUNCE
     probeRecording = true;
 #endif
-    directLight(s, m, strategy, woLocal, t, b, rng, d, sp);
+    directLight(s, firstBsdf, strategy, woLocal, t, b, rng, d, sp);
 #ifdef UNIFORM_FIRST_BOUNCE
     probeRecording = false;
 #endif
@@ -324,6 +351,8 @@ void main() {
   float pdf;
   bool brdfSampled = true;
   bool sampled;
+  bool firstDelta = false;  // smooth glass: firstDeltaWeight is f cos / pdf of the event
+  vec3 firstDeltaWeight = vec3(0.0);
 #ifdef UNIFORM_FIRST_BOUNCE
   // Uniform over the equal-area square (the bench-ceiling's probe): density 1 / (2 pi).
   brdfSampled = false;
@@ -332,21 +361,24 @@ void main() {
   sampled = wiLocal.z > 0.0;
 #else
   {
-    vec3 weight;
     bool guided;
-    sampled = sampleScatter(strategy, m, woLocal, u3, wiLocal, pdf, weight, guided);
+    sampled = sampleScatter(strategy, firstBsdf, woLocal, u3, wiLocal, pdf, firstDeltaWeight,
+                            guided, firstDelta);
     brdfSampled = !guided;
   }
 #endif
   vec3 firstDiffuseWeight = vec3(0.0), firstSpecularWeight = vec3(0.0);
-  if (sampled && pdf > 0.0) {
+  if (sampled && firstDelta) {
+    firstSpecularWeight = firstDeltaWeight;
+  } else if (sampled && pdf > 0.0) {
     vec3 fd, fs;
-    brdfEvalCosSplit(m, woLocal, wiLocal, fd, fs);
+    float ignoredPdf;
+    bsdfEvaluate(firstBsdf, woLocal, wiLocal, fd, fs, ignoredPdf);
     firstDiffuseWeight = fd / pdf;
     firstSpecularWeight = fs / pdf;
   }
   vec3 direction = toWorld(wiLocal, t, b, s.shadingNormal);
-  bool alive = sampled && pdf > 0.0 && dot(direction, s.geometricNormal) > 0.0;
+  bool alive = sampled && pdf > 0.0 && leavesOnItsSide(direction, s.geometricNormal, wiLocal.z);
 
   // Li(x, wi): radiance arriving at the first hit along the sampled direction, traced with
   // throughput `beta` relative to x. Every estimate of it reaches the pixel through the first
@@ -354,7 +386,7 @@ void main() {
   // learns what arrives) but the pixel MIS-weighted (NEE at x estimated the rest).
   vec3 li = vec3(0.0);
   vec3 beta = vec3(1.0);
-  float previousPdf = pdf;
+  float previousPdf = firstDelta ? kInfinity : pdf;
   vec3 origin = offsetOrigin(s.position, s.geometricNormal, direction);
 #ifdef UNIFORM_FIRST_BOUNCE
   vec3 probeEmission = vec3(0.0), probeFirstTerm = vec3(0.0);
@@ -362,13 +394,15 @@ void main() {
 #endif
   if (alive) {
 #ifdef WORLD_GUIDING
-    pending[pendingCount++] = pendingWorldSample(
-        s.position, s.geometricNormal, direction, brdfPdf(m, woLocal, wiLocal), pdf, vec3(0.0),
-        firstDiffuseWeight + firstSpecularWeight);
+    if (!firstTransmits) {
+      pending[pendingCount++] = pendingWorldSample(
+          s.position, s.geometricNormal, direction, brdfPdf(m, woLocal, wiLocal), pdf,
+          vec3(0.0), firstDiffuseWeight + firstSpecularWeight);
+    }
 #endif
     vpl.positionPdf.w = strategy.kind != STRATEGY_BRDF ? brdfPdf(m, woLocal, wiLocal) : pdf;
     vpl.normalPdf.w = pdf;
-    uint flags = VPL_VALID | (brdfSampled ? VPL_BRDF_SAMPLED : 0u);
+    uint flags = firstTransmits ? 0u : VPL_VALID | (brdfSampled ? VPL_BRDF_SAMPLED : 0u);
     for (uint bounce = 0u; bounce < pc.maxBounces; ++bounce) {
       Hit hit;
       bool hitSomething = traceScene(origin, direction, kInfinity, false, hit);
@@ -384,6 +418,9 @@ void main() {
         }
       } else {
         hs = surfaceAt(hit, direction);
+        // Absorbed inside glass on the way (Beer-Lambert): the segment ended at a back face.
+        vec3 segment = segmentTransmittance(hs, hit.t);
+        beta *= segment;
         arriving = emittedRadiance(hs);
         misWeight = 1.0;
 #ifdef HAS_EMISSIVE_TRIANGLES
@@ -400,7 +437,8 @@ void main() {
       vec3 toPixel = clampContribution(beta * arriving * misWeight);
       // Unweighted, the VPL holds all that arrives; MIS-weighted, only what this strategy
       // contributes to the pixel (emission NEE at x also finds weighs less).
-      li += bounce == 0u && pc.vplMisWeighted == 0u ? arriving : toPixel;
+      // (At the first segment beta is only what glass on the way absorbed.)
+      li += bounce == 0u && pc.vplMisWeighted == 0u ? beta * arriving : toPixel;
 #ifdef UNIFORM_FIRST_BOUNCE
       if (bounce == 0u) {
         // The emission unweighted and how light sampling finds it (0: never, MIS weight 1).
@@ -411,14 +449,15 @@ void main() {
           probeEmissionPdf = emissiveLightPdf(hit.triangle, hit.t * hit.t,
                                               dot(hs.geometricNormal, -direction));
 #endif
-        probeFirstTerm = pc.vplMisWeighted == 0u ? arriving : toPixel;
+        probeFirstTerm = pc.vplMisWeighted == 0u ? beta * arriving : toPixel;
       }
 #endif
       diffuseLight += clampContribution(firstDiffuseWeight * toPixel);
       specularLight += clampContribution(firstSpecularWeight * toPixel);
       if (!hitSomething || bounce + 1u >= pc.maxBounces) break;
 
-      BrdfParams hm = brdfOf(hs.baseColor, hs.metallic, hs.specular, hs.roughness);
+      BsdfParams hm = bsdfOf(brdfOf(hs.baseColor, hs.metallic, hs.specular, hs.roughness),
+                             hs.transmission, hs.eta);
       vec3 ht, hb;
       orthonormalBasis(hs.shadingNormal, ht, hb);
       vec3 hwo = normalize(vec3(toLocal(-direction, ht, hb, hs.shadingNormal).xy,
@@ -438,22 +477,22 @@ void main() {
       vec3 hwi;
       float hpdf;
       vec3 hweight;
-      bool hguided;
-      if (!sampleScatter(vertexStrategy, hm, hwo, hu, hwi, hpdf, hweight, hguided) ||
+      bool hguided, hdelta;
+      if (!sampleScatter(vertexStrategy, hm, hwo, hu, hwi, hpdf, hweight, hguided, hdelta) ||
           !(hpdf > 0.0)) {
         break;
       }
       direction = toWorld(hwi, ht, hb, hs.shadingNormal);
-      if (dot(direction, hs.geometricNormal) <= 0.0) break;
+      if (!leavesOnItsSide(direction, hs.geometricNormal, hwi.z)) break;
 #ifdef WORLD_GUIDING
-      if (pendingCount < WORLD_SAMPLES_PER_PIXEL) {
+      if (pendingCount < WORLD_SAMPLES_PER_PIXEL && !bsdfTransmits(hm)) {
         pending[pendingCount++] =
             pendingWorldSample(hs.position, hs.geometricNormal, direction,
-                               brdfPdf(hm, hwo, hwi), hpdf, li, inverseThroughput(beta));
+                               brdfPdf(hm.brdf, hwo, hwi), hpdf, li, inverseThroughput(beta));
       }
 #endif
       beta *= hweight;
-      previousPdf = hpdf;
+      previousPdf = hdelta ? kInfinity : hpdf;
       if (bounce + 1u >= pc.rouletteDepth) {
         float survive = clamp(max(beta.r, max(beta.g, beta.b)), 0.05, 1.0);
         if (rngNext(rng) >= survive) break;

@@ -89,7 +89,11 @@ void main() {
     finite = finite && guidingStateFinite(lobes[j]);
   }
   vec4 position = imageLoad(posW, pixel);
-  if (position.w == 0.0 || !finite) {
+  vec4 sr = imageLoad(specRough, pixel);
+  // Glass is never guided (GuidedPathTrace.comp): its lobes stay at the initial state, so a
+  // pixel that stops seeing glass starts from scratch rather than from a meaningless fit.
+  bool transmits = sr.z * (1.0 - imageLoad(baseColorMetallic, pixel).a) > 0.0;
+  if (position.w == 0.0 || !finite || transmits) {
     for (int j = 0; j < GUIDING_LOBES; ++j) lobes[j] = guidingInitialState();
     store(pixel, lobes);
     return;
@@ -101,7 +105,6 @@ void main() {
   vec3 woLocal = transpose(frame) * normalize(frameData.cameraPosition.xyz - x);
   woLocal = normalize(vec3(woLocal.xy, max(woLocal.z, 1e-4)));
   vec4 bm = imageLoad(baseColorMetallic, pixel);
-  vec4 sr = imageLoad(specRough, pixel);
   BrdfParams m;
   m.baseColor = bm.rgb;
   m.metallic = bm.a;

@@ -24,6 +24,12 @@ struct Material {
   float normalScale;
   ivec4 textures;  // atlas layers: base colour, metallic-roughness, normal, emissive (-1: none)
   uvec4 flags;     // x: 1 double-sided, 2 alpha mask; y: base colour sRGB; z: emissive sRGB
+  // --- glass (KHR_materials_transmission / _ior / _volume) ---
+  vec4 absorption;           // rgb: Beer-Lambert coefficients inside, per metre (0: clear)
+  float transmission;        // [0, 1]
+  float ior;                 // >= 1, or 0: Fresnel is 1 everywhere
+  int transmissionTexture;   // atlas layer, R channel (-1: none)
+  uint glassPad;
 };
 
 struct BvhNode {
@@ -231,7 +237,27 @@ struct Surface {
   vec3 emission;
   bool doubleSided;
   bool frontFacing;  // the ray hit the side the winding calls front
+  // Glass: the share of the dielectric's transmission, the index of the far side relative to
+  // the ray's side (ior entering a front face, 1 / ior leaving through a back face), and the
+  // absorption inside the material.
+  float transmission;
+  float eta;
+  vec3 absorption;
 };
+
+// The index of refraction beyond the surface over the one on the ray's side: front faces lead
+// from air into the material. glTF's ior 0 (Fresnel 1 everywhere) stays 0.
+float relativeEta(float ior, bool frontFacing) {
+  if (!(ior > 0.0)) return 0.0;
+  return frontFacing ? ior : 1.0 / ior;
+}
+
+// What survives of the light along a segment of length t that ended at surface s: a segment
+// that ends at a back face ran inside that face's material.
+vec3 segmentTransmittance(Surface s, float t) {
+  if (s.frontFacing || all(equal(s.absorption, vec3(0.0)))) return vec3(1.0);
+  return exp(-s.absorption * min(t, 1e30));
+}
 
 // Shading data from interpolated vertex attributes (the rasterizer's or a ray hit's).
 Surface surfaceFromAttributes(uint triangle, vec3 position, vec3 interpolatedNormal, vec2 uv,
@@ -251,7 +277,11 @@ Surface surfaceFromAttributes(uint triangle, vec3 position, vec3 interpolatedNor
   s.specular = m.specular;
   s.emission = m.emission.rgb;
   s.doubleSided = (m.flags.x & 1u) != 0u;
+  s.transmission = m.transmission;
+  s.eta = relativeEta(m.ior, s.frontFacing);
+  s.absorption = m.absorption.rgb;
 #ifdef HAS_TEXTURES
+  if (m.transmissionTexture >= 0) s.transmission *= sampleAtlas(m.transmissionTexture, uv).r;
   if (m.textures.x >= 0) {
     vec3 c = sampleAtlas(m.textures.x, uv).rgb;
     s.baseColor *= m.flags.y != 0u ? srgbToLinear(c) : c;

@@ -11,15 +11,21 @@ namespace guidegraph {
 
 namespace {
 
-// Mirrors `Material` in passes/common/scene.glsl (std430, 80 bytes).
+// Mirrors `Material` in passes/common/scene.glsl (std430, 112 bytes).
 struct GpuMaterial {
   glm::vec4 baseColor;
   glm::vec4 emission;  // rgb radiance (factor x strength), a = alpha cutoff
   float metallic, roughness, specular, normalScale;
   glm::ivec4 textures;  // layers of baseColor, metallicRoughness, normal, emissive; -1 none
   glm::uvec4 flags;     // x: bit 0 double-sided, bit 1 alpha mask; y: sRGB base, z: sRGB emissive
+  // --- glass (KHR_materials_transmission / _ior / _volume), 32 bytes ---
+  glm::vec4 absorption;  // rgb: Material::absorption() per metre, w: 0
+  float transmission;
+  float ior;                    // 0: Fresnel is 1 everywhere
+  int32_t transmissionTexture;  // atlas layer (R channel), -1 none
+  uint32_t glassPad;
 };
-static_assert(sizeof(GpuMaterial) == 80);
+static_assert(sizeof(GpuMaterial) == 112);
 
 // Mirrors `PunctualLight` in scene.glsl.
 struct GpuLight {
@@ -96,6 +102,10 @@ GpuScene::GpuScene(Device& device, std::shared_ptr<const Scene> scene,
     };
     g.flags.y = srgb(g.textures.x);
     g.flags.z = srgb(g.textures.w);
+    g.absorption = glm::vec4(m.isTransmissive() ? m.absorption() : glm::vec3(0.0f), 0.0f);
+    g.transmission = glm::clamp(m.transmissionFactor, 0.0f, 1.0f);
+    g.ior = m.ior;
+    g.transmissionTexture = layerOf(m.transmissionTexture, atlas);
     materials.push_back(g);
   }
 

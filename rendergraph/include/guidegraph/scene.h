@@ -139,6 +139,31 @@ struct Material {
   TextureRef normalTexture;
   TextureRef emissiveTexture;
 
+  // --- Glass: KHR_materials_transmission, KHR_materials_ior, KHR_materials_volume ----------
+  // The path tracer blends the metal-rough BRDF with a rough dielectric BSDF (GGX microfacet
+  // reflection and refraction, Walter et al. 2007; a delta interface below roughness ~0.03) by
+  // transmission x (1 - metallic). The dielectric's transmission is tinted by the base colour.
+  // Surfaces refract at their real geometry: a ray entering the winding's front side goes
+  // from air into `ior`, one leaving through a back face goes back out, double-sided or not.
+  // thicknessFactor is kept but not used (it approximates geometry a path tracer traces), and
+  // a transmissive material without KHR_materials_volume refracts like one with it (it is not
+  // treated as thin-walled). Inside, light is absorbed as exp(-absorption() distance) on every
+  // segment that ends at one of the material's back faces.
+  float transmissionFactor = 0.0f;  // [0, 1]
+  TextureRef transmissionTexture;   // R: multiplies transmissionFactor
+  // >= 1; 0 is glTF's "Fresnel is 1 everywhere" (no light is transmitted). It also sets F0 of
+  // the transmissive lobe only: the opaque BRDF keeps F0 = 0.04.
+  float ior = 1.5f;
+  float thicknessFactor = 0.0f;
+  glm::vec3 attenuationColor{1.0f};  // [0, 1], the colour white light turns after one distance
+  float attenuationDistance = std::numeric_limits<float>::infinity();  // > 0; inf: clear
+
+  // Beer-Lambert coefficients -ln(attenuationColor) / attenuationDistance per metre (0: clear);
+  // a colour channel of 0 absorbs as a channel of 1e-4 would, so the result stays finite.
+  glm::vec3 absorption() const;
+  bool isTransmissive() const { return transmissionFactor > 0.0f && metallicFactor < 1.0f; }
+  // -------------------------------------------------------------------------------------------
+
   // Emitted radiance before the emissive texture is applied.
   glm::vec3 emission() const { return emissiveFactor * emissiveStrength; }
   bool isEmissive() const;

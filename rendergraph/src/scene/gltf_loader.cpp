@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <glm/gtc/quaternion.hpp>
@@ -29,7 +30,9 @@ constexpr size_t kMaxAccessorCount = size_t(1) << 28;
 
 // Extensions whose absence from this loader would change what the file means.
 const std::set<std::string> kSupportedRequiredExtensions = {
-    "KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_mesh_quantization"};
+    "KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_mesh_quantization",
+    // Glass (readGlass).
+    "KHR_materials_transmission", "KHR_materials_ior", "KHR_materials_volume"};
 
 std::string trim(std::string s) {
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.pop_back();
@@ -594,6 +597,86 @@ class GltfImporter {
     return {index, static_cast<uint32_t>(std::max(texCoord, 0))};
   }
 
+  // --- glass: KHR_materials_transmission, KHR_materials_ior, KHR_materials_volume ------------
+
+  // An optional number field of a material extension, which must lie in [lo, hi]; `expected`
+  // says so in words for the error.
+  std::optional<float> extensionNumber(const tinygltf::Value& ext, const std::string& key,
+                                       const std::string& where, double lo, double hi,
+                                       const std::string& expected) const {
+    if (!ext.Has(key)) return std::nullopt;
+    const tinygltf::Value& v = ext.Get(key);
+    double x = v.IsNumber() ? v.GetNumberAsDouble() : std::nan("");
+    if (!v.IsNumber() || !std::isfinite(x) || x < lo || x > hi)
+      fail(where + "." + key, "expected " + expected + ", got " + jsonOf(v));
+    return static_cast<float>(x);
+  }
+
+  static std::string jsonOf(const tinygltf::Value& v) {
+    if (v.IsNumber()) {
+      char text[32];
+      std::snprintf(text, sizeof text, "%g", v.GetNumberAsDouble());
+      return text;
+    }
+    if (v.IsString()) return "\"" + v.Get<std::string>() + "\"";
+    if (v.IsArray()) return "an array";
+    if (v.IsObject()) return "an object";
+    if (v.IsBool()) return v.Get<bool>() ? "true" : "false";
+    return "null";
+  }
+
+  const tinygltf::Value* materialExtension(const tinygltf::Material& src, const std::string& name,
+                                           const std::string& where) const {
+    auto it = src.extensions.find(name);
+    if (it == src.extensions.end()) return nullptr;
+    if (!it->second.IsObject()) fail(where + ".extensions." + name, "expected an object");
+    return &it->second;
+  }
+
+  void readGlass(const tinygltf::Material& src, const std::string& where, Material& m) {
+    const double inf = std::numeric_limits<double>::infinity();
+    if (const tinygltf::Value* ext = materialExtension(src, "KHR_materials_transmission", where)) {
+      std::string at = where + ".extensions.KHR_materials_transmission";
+      if (auto f = extensionNumber(*ext, "transmissionFactor", at, 0.0, 1.0, "a number in [0, 1]"))
+        m.transmissionFactor = *f;
+      if (ext->Has("transmissionTexture")) {
+        const tinygltf::Value& t = ext->Get("transmissionTexture");
+        std::string tat = at + ".transmissionTexture";
+        if (!t.IsObject() || !t.Get("index").IsInt())
+          fail(tat, "expected a textureInfo object with an integer index");
+        int texCoord = t.Get("texCoord").IsInt() ? t.Get("texCoord").GetNumberAsInt() : 0;
+        m.transmissionTexture = textureRef(t.Get("index").GetNumberAsInt(), texCoord, tat);
+      }
+    }
+    if (const tinygltf::Value* ext = materialExtension(src, "KHR_materials_ior", where)) {
+      std::string at = where + ".extensions.KHR_materials_ior";
+      if (auto ior = extensionNumber(*ext, "ior", at, 0.0, inf, "0 or a number >= 1")) {
+        if (*ior != 0.0f && *ior < 1.0f)
+          fail(at + ".ior", "expected 0 or a number >= 1, got " + jsonOf(ext->Get("ior")));
+        m.ior = *ior;
+      }
+    }
+    if (const tinygltf::Value* ext = materialExtension(src, "KHR_materials_volume", where)) {
+      std::string at = where + ".extensions.KHR_materials_volume";
+      if (auto t = extensionNumber(*ext, "thicknessFactor", at, 0.0, inf, "a number >= 0"))
+        m.thicknessFactor = *t;
+      if (auto d = extensionNumber(*ext, "attenuationDistance", at, 0.0, inf, "a number > 0")) {
+        if (!(*d > 0.0f)) fail(at + ".attenuationDistance", "expected a number > 0, got 0");
+        m.attenuationDistance = *d;
+      }
+      if (ext->Has("attenuationColor")) {
+        const tinygltf::Value& c = ext->Get("attenuationColor");
+        bool ok = c.IsArray() && c.ArrayLen() == 3;
+        for (size_t i = 0; ok && i < 3; ++i) {
+          double x = c.Get(int(i)).IsNumber() ? c.Get(int(i)).GetNumberAsDouble() : -1.0;
+          ok = x >= 0.0 && x <= 1.0;
+          if (ok) m.attenuationColor[int(i)] = static_cast<float>(x);
+        }
+        if (!ok) fail(at + ".attenuationColor", "expected 3 numbers in [0, 1]");
+      }
+    }
+  }
+
   Material convertMaterial(const tinygltf::Material& src, int index) {
     std::string where = "materials[" + std::to_string(index) + "]";
     const tinygltf::PbrMetallicRoughness& pbr = src.pbrMetallicRoughness;
@@ -615,6 +698,7 @@ class GltfImporter {
       const tinygltf::Value& f = specular->second.Get("specularFactor");
       if (f.IsNumber()) m.specularFactor = static_cast<float>(f.GetNumberAsDouble());
     }
+    readGlass(src, where, m);
     if (src.alphaMode == "MASK")
       m.alphaMode = AlphaMode::Mask;
     else if (src.alphaMode == "BLEND")

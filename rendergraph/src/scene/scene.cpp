@@ -54,6 +54,13 @@ bool Material::isEmissive() const {
   return std::max({e.r, e.g, e.b}) > 0.0f;
 }
 
+glm::vec3 Material::absorption() const {
+  if (!std::isfinite(attenuationDistance) || !(attenuationDistance > 0.0f)) return glm::vec3(0.0f);
+  // An attenuation colour of 0 would absorb infinitely; 1e-4 is dark enough after one distance.
+  glm::vec3 color = glm::clamp(attenuationColor, glm::vec3(1e-4f), glm::vec3(1.0f));
+  return -glm::log(color) / attenuationDistance;
+}
+
 glm::mat4 Camera::viewMatrix() const {
   return glm::lookAt(position, target, up);
 }
@@ -134,7 +141,8 @@ SceneFeatures detectFeatures(const Scene& scene) {
     if (!used[i]) continue;
     const Material& m = scene.materials[i];
     f.textures |= m.baseColorTexture.valid() || m.metallicRoughnessTexture.valid() ||
-                  m.normalTexture.valid() || m.emissiveTexture.valid();
+                  m.normalTexture.valid() || m.emissiveTexture.valid() ||
+                  (m.isTransmissive() && m.transmissionTexture.valid());
     f.normalMaps |= m.normalTexture.valid();
     f.alphaMask |= m.alphaMode == AlphaMode::Mask;
     f.glossy |= m.isGlossy();
