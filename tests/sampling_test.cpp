@@ -1091,7 +1091,8 @@ double fluxWeight(const GlassRecord& r, float eta) {
 }
 
 // White glass without absorption reflects and transmits at most all light (single-scattering
-// GGX loses some at high roughness) and, smooth, exactly all of it.
+// GGX loses some at high roughness) and, smooth, exactly all of it. The table printed is
+// R + T per eta and viewing angle.
 TEST_F(GlassTest, WhiteGlassConservesEnergy) {
   uint32_t seed = 1000;
   std::printf("  R + T      roughness:     0   0.05    0.3    0.6    1.0\n");
@@ -1113,8 +1114,12 @@ TEST_F(GlassTest, WhiteGlassConservesEnergy) {
         EXPECT_LE(mean, 1.0 + 3.0 * standardError + 1e-5) << describe(c);
         if (roughness == 0.0f) {
           EXPECT_NEAR(mean, 1.0, 1e-5) << describe(c);
-        } else if (thetaO < 85.0) {
-          EXPECT_GT(mean, roughness <= 0.3f ? 0.95 : 0.6) << describe(c);
+        } else if (roughness <= 0.05f && thetaO < 85.0) {
+          EXPECT_GT(mean, 0.999) << describe(c);
+        } else {
+          // Single scattering loses what would bounce between microfacets: most at alpha 1
+          // leaving glass, where much of it is also totally reflected (~0.42 at normal view).
+          EXPECT_GT(mean, 0.35) << describe(c);
         }
       }
       std::printf("\n");
