@@ -5,6 +5,9 @@
 // (whose paths pass through the glass) keeps the unguided mean. Every pixel stays finite,
 // including those that see the glass first.
 #include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
 
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/resource.h"
@@ -265,6 +268,49 @@ TEST_F(GlassRender, GuidedRenderThroughGlassKeepsTheUnguidedMean) {
     EXPECT_TRUE(guided.finite);
     EXPECT_NEAR(guided.floorUnderSlab, unguided.floorUnderSlab, 0.05 * unguided.floorUnderSlab);
   }
+}
+
+}  // namespace
+}  // namespace guidegraph::test
+
+namespace guidegraph::test {
+namespace {
+
+// graphs/pg.json (G-buffer, reprojection, guided trace, MixtureTrain) on the slab: every pixel
+// stays finite while the mixture trains, and no pixel whose first hit is glass writes a VPL,
+// so the square's lobes never learn a direction through glass.
+TEST_F(GlassRender, TrainedGuidingStaysFiniteAndGlassWritesNoVpl) {
+  std::ifstream file(sourceDir() / "graphs" / "pg.json");
+  std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
+  ASSERT_FALSE(text.empty());
+  GpuScene scene(device, slabScene(Slab::Glass));
+  GraphOptions options;
+  options.width = options.height = kSize;
+  options.scene = &scene;
+  options.seed = 4;
+  Graph graph(device, registry, *shaders, GraphDesc::parse(text, "pg.json"), options);
+  size_t glassPixels = 0, validVpls = 0;
+  for (int frame = 0; frame < 24; ++frame) {
+    graph.execute();
+    if (frame % 8 != 7) continue;
+    std::vector<float> color = readTexture(device, graph.texture("trace.color"));
+    for (float c : color) ASSERT_TRUE(std::isfinite(c)) << "frame " << frame;
+    std::vector<float> specRough = readTexture(device, graph.texture("gbuffer.specRough"));
+    std::vector<float> vpl = readBuffer<float>(device, graph.buffer("trace.vpl"));
+    ASSERT_EQ(vpl.size(), size_t(kSize) * kSize * 12);
+    for (size_t i = 0; i < size_t(kSize) * kSize; ++i) {
+      uint32_t flags;
+      std::memcpy(&flags, &vpl[12 * i + 7], sizeof flags);
+      if (specRough[4 * i + 2] > 0.0f) {
+        ++glassPixels;
+        EXPECT_EQ(flags, 0u) << "pixel " << i << " sees glass first but wrote a VPL";
+      } else if (flags & 1u) {
+        ++validVpls;
+      }
+    }
+  }
+  EXPECT_GT(glassPixels, 30u);
+  EXPECT_GT(validVpls, 1000u);
 }
 
 }  // namespace

@@ -301,6 +301,10 @@ void main() {
   // Albedos used to demodulate the illumination (SVGF remodulates with the same values).
   vec3 diffuseAlbedo = m.baseColor * (1.0 - m.metallic);
   vec3 specularAlbedo = mix(vec3(0.04 * m.specular), m.baseColor, m.metallic);
+  // Glass passes its tint through: transmitted light is demodulated by it, and the diffuse
+  // lobe keeps (1 - metallic) (1 - transmission) of the base colour (common/bsdf.glsl).
+  specularAlbedo = mix(specularAlbedo, m.baseColor, bsdfGlassWeight(firstBsdf));
+  diffuseAlbedo *= 1.0 - clamp(firstBsdf.transmission, 0.0, 1.0);
   diffuseAlbedo = max(diffuseAlbedo, vec3(1e-3));
   specularAlbedo = max(specularAlbedo, vec3(1e-3));
 

@@ -4,7 +4,8 @@
 // big arrays can be uploaded to GPU storage buffers as they are (std430-compatible structs):
 //
 //   - glTF 2.0 (.gltf / .glb) geometry, metallic-roughness materials, textures,
-//     KHR_lights_punctual lights and perspective cameras;
+//     KHR_lights_punctual lights and perspective cameras; glass from
+//     KHR_materials_transmission, KHR_materials_ior and KHR_materials_volume (see Material);
 //   - a scene description (*.scene.json) that wraps a glTF file and adds material overrides,
 //     a sun, an environment map, a camera and a camera path.
 //
