@@ -156,3 +156,50 @@ TEST(GlassMaterial, BadValuesAreNamedErrors) {
 
 }  // namespace
 }  // namespace guidegraph::test
+
+namespace guidegraph::test {
+namespace {
+
+// A scene description turns a glTF material into glass; its bounds are the extensions'.
+TEST(GlassMaterial, SceneDescriptionOverridesMakeGlass) {
+  TempDir dir;
+  writeGlassFile(dir / "plain.gltf", json::array({{{"name", "window"}}}));
+  json desc = {{"gltf", "plain.gltf"},
+               {"materialOverrides",
+                {{{"name", "window"},
+                  {"transmission", 1.0},
+                  {"ior", 1.33},
+                  {"attenuationColor", {0.5, 1.0, 1.0}},
+                  {"attenuationDistance", 0.25}}}}};
+  writeFile(dir / "glass.scene.json", desc.dump());
+  Scene s = loadScene(dir / "glass.scene.json");
+  const Material& m = s.materials[0];
+  EXPECT_EQ(m.transmissionFactor, 1.0f);
+  EXPECT_FLOAT_EQ(m.ior, 1.33f);
+  EXPECT_FLOAT_EQ(m.attenuationDistance, 0.25f);
+  EXPECT_NEAR(m.absorption().r, std::log(2.0f) / 0.25f, 1e-5f);
+
+  const std::pair<json, std::string> bad[] = {
+      {{{"name", "window"}, {"ior", 0.9}}, "materialOverrides[0].ior: expected 0 or a number"},
+      {{{"name", "window"}, {"transmission", 2}}, "materialOverrides[0].transmission"},
+      {{{"name", "window"}, {"attenuationColor", {1, 2, 1}}},
+       "materialOverrides[0].attenuationColor: expected 3 numbers in [0, 1]"},
+      {{{"name", "window"}, {"attenuationDistance", 0}},
+       "materialOverrides[0].attenuationDistance"},
+  };
+  for (const auto& [override, message] : bad) {
+    json d = {{"gltf", "plain.gltf"}, {"materialOverrides", json::array({override})}};
+    writeFile(dir / "bad.scene.json", d.dump());
+    std::string what;
+    try {
+      loadScene(dir / "bad.scene.json");
+    } catch (const Error& e) {
+      what = e.what();
+    }
+    EXPECT_THAT(what, HasSubstr("bad.scene.json")) << override.dump();
+    EXPECT_THAT(what, HasSubstr(message)) << override.dump();
+  }
+}
+
+}  // namespace
+}  // namespace guidegraph::test

@@ -17,7 +17,9 @@
 //       { "name": "default", "baseColor": [0.8, 0.8, 0.8], "metallic": 0.0, "roughness": 0.3,
 //         "emissive": [0, 0, 0], "emissiveStrength": 1.0, "doubleSided": true,
 //         "alphaMode": "MASK", "alphaCutoff": 0.5 },
-//       { "index": 2, "roughness": 0.1, "specular": 1.0 }
+//       { "index": 2, "roughness": 0.1, "specular": 1.0 },
+//       { "name": "window", "roughness": 0.0, "transmission": 1.0, "ior": 1.5,
+//         "attenuationColor": [0.9, 1.0, 0.9], "attenuationDistance": 0.5 }
 //     ],
 //     "sun": { "direction": [0.3, 1.0, 0.2], "radiance": [20, 19, 17],
 //              "angularDiameterDegrees": 0.53 },

@@ -180,6 +180,29 @@ std::vector<size_t> overrideTargets(const JsonReader& r, const Json& o, const st
   return targets;
 }
 
+// The glass fields, as KHR_materials_transmission, _ior and _volume name and bound them.
+void applyGlassOverride(const JsonReader& r, const Json& o, const std::string& path, Material& m) {
+  auto field = [&](const char* key) { return r.join(path, key); };
+  if (o.contains("transmission"))
+    m.transmissionFactor = r.numberInRange(o["transmission"], field("transmission"), 0, 1);
+  if (o.contains("ior")) {
+    float ior = r.numberInRange(o["ior"], field("ior"), 0, 1e4f);
+    if (ior != 0.0f && ior < 1.0f) r.fail(field("ior"), "expected 0 or a number in [1, 10000]");
+    m.ior = ior;
+  }
+  if (o.contains("attenuationColor")) {
+    std::vector<float> c = r.numbers(o["attenuationColor"], field("attenuationColor"), 3, 3);
+    for (float x : c) {
+      if (!(x >= 0.0f && x <= 1.0f))
+        r.fail(field("attenuationColor"), "expected 3 numbers in [0, 1]");
+    }
+    m.attenuationColor = glm::vec3(c[0], c[1], c[2]);
+  }
+  if (o.contains("attenuationDistance"))
+    m.attenuationDistance =
+        r.numberInRange(o["attenuationDistance"], field("attenuationDistance"), 1e-30f, 1e30f);
+}
+
 void applyMaterialOverride(const JsonReader& r, const Json& o, const std::string& path,
                            Material& m) {
   auto field = [&](const char* key) { return r.join(path, key); };
@@ -212,6 +235,7 @@ void applyMaterialOverride(const JsonReader& r, const Json& o, const std::string
   }
   if (o.contains("alphaCutoff"))
     m.alphaCutoff = r.numberInRange(o["alphaCutoff"], field("alphaCutoff"), 0, 1);
+  applyGlassOverride(r, o, path, m);
 }
 
 void applyMaterialOverrides(const JsonReader& r, const Json& list, Scene& scene) {
@@ -223,7 +247,8 @@ void applyMaterialOverrides(const JsonReader& r, const Json& list, Scene& scene)
     r.expectObject(o, p);
     r.expectOnlyFields(o, p,
                        {"name", "index", "baseColor", "metallic", "roughness", "specular",
-                        "emissive", "emissiveStrength", "doubleSided", "alphaMode", "alphaCutoff"});
+                        "emissive", "emissiveStrength", "doubleSided", "alphaMode", "alphaCutoff",
+                        "transmission", "ior", "attenuationColor", "attenuationDistance"});
     for (size_t m : overrideTargets(r, o, p, scene.materials))
       applyMaterialOverride(r, o, p, scene.materials[m]);
   }
