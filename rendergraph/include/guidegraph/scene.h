@@ -4,7 +4,8 @@
 // big arrays can be uploaded to GPU storage buffers as they are (std430-compatible structs):
 //
 //   - glTF 2.0 (.gltf / .glb) geometry, metallic-roughness materials, textures,
-//     KHR_lights_punctual lights and perspective cameras;
+//     KHR_lights_punctual lights and perspective cameras; glass from
+//     KHR_materials_transmission, KHR_materials_ior and KHR_materials_volume (see Material);
 //   - a scene description (*.scene.json) that wraps a glTF file and adds material overrides,
 //     a sun, an environment map, a camera and a camera path.
 //
@@ -16,7 +17,9 @@
 //       { "name": "default", "baseColor": [0.8, 0.8, 0.8], "metallic": 0.0, "roughness": 0.3,
 //         "emissive": [0, 0, 0], "emissiveStrength": 1.0, "doubleSided": true,
 //         "alphaMode": "MASK", "alphaCutoff": 0.5 },
-//       { "index": 2, "roughness": 0.1, "specular": 1.0 }
+//       { "index": 2, "roughness": 0.1, "specular": 1.0 },
+//       { "name": "window", "roughness": 0.0, "transmission": 1.0, "ior": 1.5,
+//         "attenuationColor": [0.9, 1.0, 0.9], "attenuationDistance": 0.5 }
 //     ],
 //     "sun": { "direction": [0.3, 1.0, 0.2], "radiance": [20, 19, 17],
 //              "angularDiameterDegrees": 0.53 },
@@ -139,6 +142,31 @@ struct Material {
   TextureRef metallicRoughnessTexture;  // G: roughness, B: metallic
   TextureRef normalTexture;
   TextureRef emissiveTexture;
+
+  // --- Glass: KHR_materials_transmission, KHR_materials_ior, KHR_materials_volume ----------
+  // The path tracer blends the metal-rough BRDF with a rough dielectric BSDF (GGX microfacet
+  // reflection and refraction, Walter et al. 2007; a delta interface below roughness ~0.03) by
+  // transmission x (1 - metallic). The dielectric's transmission is tinted by the base colour.
+  // Surfaces refract at their real geometry: a ray entering the winding's front side goes
+  // from air into `ior`, one leaving through a back face goes back out, double-sided or not.
+  // thicknessFactor is kept but not used (it approximates geometry a path tracer traces), and
+  // a transmissive material without KHR_materials_volume refracts like one with it (it is not
+  // treated as thin-walled). Inside, light is absorbed as exp(-absorption() distance) on every
+  // segment that ends at one of the material's back faces.
+  float transmissionFactor = 0.0f;  // [0, 1]
+  TextureRef transmissionTexture;   // R: multiplies transmissionFactor
+  // >= 1; 0 is glTF's "Fresnel is 1 everywhere" (no light is transmitted). It also sets F0 of
+  // the transmissive lobe only: the opaque BRDF keeps F0 = 0.04.
+  float ior = 1.5f;
+  float thicknessFactor = 0.0f;
+  glm::vec3 attenuationColor{1.0f};  // [0, 1], the colour white light turns after one distance
+  float attenuationDistance = std::numeric_limits<float>::infinity();  // > 0; inf: clear
+
+  // Beer-Lambert coefficients -ln(attenuationColor) / attenuationDistance per metre (0: clear);
+  // a colour channel of 0 absorbs as a channel of 1e-4 would, so the result stays finite.
+  glm::vec3 absorption() const;
+  bool isTransmissive() const { return transmissionFactor > 0.0f && metallicFactor < 1.0f; }
+  // -------------------------------------------------------------------------------------------
 
   // Emitted radiance before the emissive texture is applied.
   glm::vec3 emission() const { return emissiveFactor * emissiveStrength; }
