@@ -9,6 +9,9 @@ find_package(nlohmann_json CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(glm CONFIG REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
+# glTF mesh compression: EXT_meshopt_compression and KHR_draco_mesh_compression.
+find_package(meshoptimizer CONFIG REQUIRED)
+find_package(draco CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
 
 # Debian's OpenImageIO CMake package is unusable as installed: it lists /usr/include/opencv4
@@ -16,3 +19,5 @@ find_package(PkgConfig REQUIRED)
 # PyImath's Python module, and CMake rejects missing files of imported targets. Its
 # pkg-config file names exactly the libraries we link.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+
+include(${CMAKE_CURRENT_LIST_DIR}/DracoCodec.cmake)

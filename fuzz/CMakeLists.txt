@@ -20,8 +20,11 @@ find_package(Vulkan REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(glm CONFIG REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
+find_package(meshoptimizer CONFIG REQUIRED)
+find_package(draco CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+include(${ROOT}/cmake/DracoCodec.cmake)
 
 set(SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined
                -fno-omit-frame-pointer)
@@ -35,6 +38,7 @@ add_library(guidegraph_parsers STATIC
   ${ROOT}/rendergraph/src/device.cpp
   ${ROOT}/rendergraph/src/scene/bvh.cpp
   ${ROOT}/rendergraph/src/scene/environment.cpp
+  ${ROOT}/rendergraph/src/scene/gltf_compression.cpp
   ${ROOT}/rendergraph/src/scene/gltf_loader.cpp
   ${ROOT}/rendergraph/src/scene/scene.cpp
   ${ROOT}/rendergraph/src/scene/scene_description.cpp
@@ -45,7 +49,8 @@ target_compile_options(guidegraph_parsers PUBLIC ${SANITIZERS} PRIVATE -fsanitiz
 target_link_options(guidegraph_parsers PUBLIC ${SANITIZERS})
 target_link_libraries(guidegraph_parsers
   PUBLIC Vulkan::Vulkan nlohmann_json::nlohmann_json glm::glm PkgConfig::OIIO
-         TinyGLTF::TinyGLTF Threads::Threads)
+         TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer guidegraph_draco
+         Threads::Threads)
 
 foreach(target fuzz_graph fuzz_scene_description fuzz_gltf fuzz_image)
   add_executable(${target} ${target}.cpp)
@@ -64,6 +69,7 @@ add_executable(guidegraph_sanitized_tests
   ${ROOT}/tests/scene/bvh_tests.cpp
   ${ROOT}/tests/scene/error_tests.cpp
   ${ROOT}/tests/scene/generated_scene_tests.cpp
+  ${ROOT}/tests/scene/gltf_extensions_tests.cpp
   ${ROOT}/tests/scene/input_limits_tests.cpp
   ${ROOT}/tests/scene/real_scene_tests.cpp
   ${ROOT}/tests/scene/test_util.cpp)

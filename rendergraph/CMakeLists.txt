@@ -17,6 +17,7 @@ add_library(guidegraph SHARED
   src/sampling_tables.cpp
   src/scene/bvh.cpp
   src/scene/environment.cpp
+  src/scene/gltf_compression.cpp
   src/scene/gltf_loader.cpp
   src/scene/scene.cpp
   src/scene/scene_description.cpp
@@ -29,7 +30,10 @@ target_include_directories(guidegraph PUBLIC
 target_link_libraries(guidegraph
   PUBLIC Vulkan::Vulkan nlohmann_json::nlohmann_json glm::glm
   PRIVATE glslang::glslang glslang::SPIRV glslang::glslang-default-resource-limits
-          spirv-cross-c-shared PkgConfig::OIIO TinyGLTF::TinyGLTF ${CMAKE_DL_LIBS})
+          spirv-cross-c-shared PkgConfig::OIIO TinyGLTF::TinyGLTF meshoptimizer::meshoptimizer guidegraph_draco
+          ${CMAKE_DL_LIBS})
+# Draco's symbols stay out of our exports (see guidegraph_draco in cmake/Dependencies.cmake).
+target_link_options(guidegraph PRIVATE "LINKER:--exclude-libs,libdraco_codec.a")
 target_compile_definitions(guidegraph PRIVATE
   GUIDEGRAPH_SOURCE_SHADER_DIR="${PROJECT_SOURCE_DIR}/passes")
 set_target_properties(guidegraph PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)

@@ -7,6 +7,7 @@ packages=(
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   glslang-dev glslang-tools spirv-tools libspirv-cross-c-shared-dev
   libglfw3-dev libtinygltf-dev nlohmann-json3-dev libopenexr-dev libopenimageio-dev
+  libmeshoptimizer-dev libdraco-dev
   libglm-dev libgtest-dev libgmock-dev libcli11-dev
   libimgui-dev xvfb xauth
   clang libclang-rt-14-dev

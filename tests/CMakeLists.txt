@@ -13,6 +13,7 @@ add_executable(guidegraph_tests
   image_io_test.cpp
   params_test.cpp
   pathtrace_test.cpp
+  texture_transform_test.cpp
   reference_cache_test.cpp
   harness.cpp
   sampling_test.cpp
@@ -25,6 +26,7 @@ add_executable(guidegraph_tests
   scene/error_tests.cpp
   scene/input_limits_tests.cpp
   scene/generated_scene_tests.cpp
+  scene/gltf_extensions_tests.cpp
   scene/real_scene_tests.cpp
   scene/test_util.cpp
   embed_test.cpp
@@ -35,7 +37,9 @@ add_executable(guidegraph_tests
   fuzz_regressions_test.cpp
   ceiling_fit_test.cpp
 )
-target_link_libraries(guidegraph_tests PRIVATE guidegraph guidegraph_passes guidegraph_cli_lib GTest::gmock GTest::gtest_main)
+# meshoptimizer's and Draco's encoders write the compressed test files.
+target_link_libraries(guidegraph_tests PRIVATE guidegraph guidegraph_passes guidegraph_cli_lib GTest::gmock GTest::gtest_main
+                      meshoptimizer::meshoptimizer guidegraph_draco)
 target_include_directories(guidegraph_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(guidegraph_tests PRIVATE
   GUIDEGRAPH_TEST_PLUGIN_DIR="${GUIDEGRAPH_PLUGIN_OUTPUT_DIR}"

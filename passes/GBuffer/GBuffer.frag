@@ -29,7 +29,7 @@ void main() {
 #ifdef HAS_ALPHA_MASK
   Material m = materials.m[sceneTriangle(triangle).w];
   if ((m.flags.x & 2u) != 0u) {
-    float alpha = m.baseColor.a * (m.textures.x >= 0 ? sampleAtlas(m.textures.x, inUv).a : 1.0);
+    float alpha = m.baseColor.a * (m.textures.x >= 0 ? sampleAtlas(m.textures.x, textureUv(m, kBaseColorSlot, inUv)).a : 1.0);
     if (alpha < m.emission.a) discard;
   }
 #endif

@@ -24,7 +24,23 @@ struct Material {
   float normalScale;
   ivec4 textures;  // atlas layers: base colour, metallic-roughness, normal, emissive (-1: none)
   uvec4 flags;     // x: 1 double-sided, 2 alpha mask; y: base colour sRGB; z: emissive sRGB
+
+  // --- KHR_texture_transform, one per slot of `textures` (see textureUv) ---
+  vec4 uvLinear[4];  // row-major 2x2: u' = x u + y v, v' = z u + w v
+  vec4 uvOffset[2];  // xy: slot 0 / 2, zw: slot 1 / 3
 };
+
+const int kBaseColorSlot = 0;
+const int kMetallicRoughnessSlot = 1;
+const int kNormalSlot = 2;
+const int kEmissiveSlot = 3;
+
+// The uv a material's texture in `slot` is sampled at: its KHR_texture_transform applied.
+vec2 textureUv(Material m, int slot, vec2 uv) {
+  vec4 l = m.uvLinear[slot];
+  vec4 o = m.uvOffset[slot >> 1];
+  return vec2(dot(l.xy, uv), dot(l.zw, uv)) + ((slot & 1) == 0 ? o.xy : o.zw);
+}
 
 struct BvhNode {
   vec3 boundsMin;
@@ -127,7 +143,7 @@ bool alphaRejects(uint triangle, vec2 b) {
   Material m = materials.m[sceneTriangle(triangle).w];
   if ((m.flags.x & 2u) == 0u) return false;
   float alpha = m.baseColor.a;
-  if (m.textures.x >= 0) alpha *= sampleAtlas(m.textures.x, triangleUv(triangle, b)).a;
+  if (m.textures.x >= 0) alpha *= sampleAtlas(m.textures.x, textureUv(m, kBaseColorSlot, triangleUv(triangle, b))).a;
   return alpha < m.emission.a;
 #else
   return false;
@@ -253,16 +269,16 @@ Surface surfaceFromAttributes(uint triangle, vec3 position, vec3 interpolatedNor
   s.doubleSided = (m.flags.x & 1u) != 0u;
 #ifdef HAS_TEXTURES
   if (m.textures.x >= 0) {
-    vec3 c = sampleAtlas(m.textures.x, uv).rgb;
+    vec3 c = sampleAtlas(m.textures.x, textureUv(m, kBaseColorSlot, uv)).rgb;
     s.baseColor *= m.flags.y != 0u ? srgbToLinear(c) : c;
   }
   if (m.textures.y >= 0) {
-    vec4 mr = sampleAtlas(m.textures.y, uv);
+    vec4 mr = sampleAtlas(m.textures.y, textureUv(m, kMetallicRoughnessSlot, uv));
     s.roughness *= mr.g;  // glTF: roughness in G, metallic in B
     s.metallic *= mr.b;
   }
   if (m.textures.w >= 0) {
-    vec3 e = sampleAtlas(m.textures.w, uv).rgb;
+    vec3 e = sampleAtlas(m.textures.w, textureUv(m, kEmissiveSlot, uv)).rgb;
     s.emission *= m.flags.z != 0u ? srgbToLinear(e) : e;
   }
 #endif
@@ -270,7 +286,7 @@ Surface surfaceFromAttributes(uint triangle, vec3 position, vec3 interpolatedNor
   if (m.textures.z >= 0 && dot(tangent.xyz, tangent.xyz) > 0.0) {
     vec3 t = normalize(tangent.xyz - n * dot(n, tangent.xyz));
     vec3 b = cross(n, t) * (tangent.w < 0.0 ? -1.0 : 1.0);
-    vec3 local = sampleAtlas(m.textures.z, uv).xyz * 2.0 - 1.0;
+    vec3 local = sampleAtlas(m.textures.z, textureUv(m, kNormalSlot, uv)).xyz * 2.0 - 1.0;
     local.xy *= m.normalScale;
     vec3 mapped = t * local.x + b * local.y + n * local.z;
     if (dot(mapped, mapped) > 0.0) n = normalize(mapped);

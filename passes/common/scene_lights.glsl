@@ -144,7 +144,7 @@ LightSample sampleLight(vec3 position, vec4 u) {
       vec3 emission = m.emission.rgb;
 #ifdef HAS_TEXTURES
       if (m.textures.w >= 0) {
-        vec3 t = sampleAtlas(m.textures.w, triangleUv(e.triangle, b)).rgb;
+        vec3 t = sampleAtlas(m.textures.w, textureUv(m, kEmissiveSlot, triangleUv(e.triangle, b))).rgb;
         emission *= m.flags.z != 0u ? srgbToLinear(t) : t;
       }
 #endif

@@ -11,15 +11,19 @@ namespace guidegraph {
 
 namespace {
 
-// Mirrors `Material` in passes/common/scene.glsl (std430, 80 bytes).
+// Mirrors `Material` in passes/common/scene.glsl (std430, 176 bytes).
 struct GpuMaterial {
   glm::vec4 baseColor;
   glm::vec4 emission;  // rgb radiance (factor x strength), a = alpha cutoff
   float metallic, roughness, specular, normalScale;
   glm::ivec4 textures;  // layers of baseColor, metallicRoughness, normal, emissive; -1 none
   glm::uvec4 flags;     // x: bit 0 double-sided, bit 1 alpha mask; y: sRGB base, z: sRGB emissive
+
+  // --- KHR_texture_transform (bytes 80..175), one per texture slot in `textures` order ---
+  glm::vec4 uvLinear[4];  // row-major 2x2: u' = x u + y v, v' = z u + w v (then the offset)
+  glm::vec4 uvOffset[2];  // xy: slot 0 / 2, zw: slot 1 / 3 (uvOffset[slot / 2])
 };
-static_assert(sizeof(GpuMaterial) == 80);
+static_assert(sizeof(GpuMaterial) == 176);
 
 // Mirrors `PunctualLight` in scene.glsl.
 struct GpuLight {
@@ -96,6 +100,20 @@ GpuScene::GpuScene(Device& device, std::shared_ptr<const Scene> scene,
     };
     g.flags.y = srgb(g.textures.x);
     g.flags.z = srgb(g.textures.w);
+    const TextureRef* slots[4] = {&m.baseColorTexture, &m.metallicRoughnessTexture,
+                                  &m.normalTexture, &m.emissiveTexture};
+    for (int slot = 0; slot < 4; ++slot) {
+      const TextureTransform& t = slots[slot]->transform;
+      g.uvLinear[slot] = t.linearPart();
+      glm::vec4& offset = g.uvOffset[slot / 2];
+      if (slot % 2 == 0) {
+        offset.x = t.offset.x;
+        offset.y = t.offset.y;
+      } else {
+        offset.z = t.offset.x;
+        offset.w = t.offset.y;
+      }
+    }
     materials.push_back(g);
   }
 

@@ -201,6 +201,13 @@ std::set<std::string> existingOutputs(const std::filesystem::path& dir) {
 
 }  // namespace
 
+Scene loadSceneAndWarn(const std::string& file) {
+  Scene scene = loadScene(file);
+  for (const std::string& warning : scene.warnings)
+    std::fprintf(stderr, "guidegraph: warning: %s: %s\n", file.c_str(), warning.c_str());
+  return scene;
+}
+
 int render(const CommonOptions& common, const RenderOptions& options) {
   auto [width, height] = parseSize(options.size);
   std::filesystem::path out;
@@ -217,7 +224,7 @@ int render(const CommonOptions& common, const RenderOptions& options) {
   std::shared_ptr<const Scene> scene;
   std::unique_ptr<GpuScene> gpuScene;
   if (!options.scene.empty()) {
-    scene = std::make_shared<const Scene>(loadScene(options.scene));
+    scene = std::make_shared<const Scene>(loadSceneAndWarn(options.scene));
     gpuScene = std::make_unique<GpuScene>(device, scene);
   }
   GraphOptions graphOptions;
@@ -345,7 +352,8 @@ int graph(const CommonOptions& common, const std::string& file, const std::strin
   auto shaders = ShaderLibrary::createDefault();
   std::unique_ptr<GpuScene> scene;
   if (!sceneFile.empty())
-    scene = std::make_unique<GpuScene>(device, std::make_shared<const Scene>(loadScene(sceneFile)));
+    scene = std::make_unique<GpuScene>(device,
+                                       std::make_shared<const Scene>(loadSceneAndWarn(sceneFile)));
   GraphOptions options;
   options.width = width;
   options.height = height;

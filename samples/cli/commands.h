@@ -39,6 +39,7 @@ class GraphDesc;
 class PassRegistry;
 class ShaderLibrary;
 class GpuScene;
+struct Scene;
 struct DeviceOptions;
 }  // namespace guidegraph
 namespace guidegraph::cli {
@@ -95,6 +96,10 @@ struct FrameTiming {
 FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& shaders,
                          GpuScene& scene, const GraphDesc& desc, uint32_t w, uint32_t h, int warmup,
                          int frames);
+
+// loadScene, then each of Scene::warnings on stderr ("guidegraph: warning: FILE: ..."), so
+// the defaults the loader chose (camera, white environment) and what it skipped are seen.
+Scene loadSceneAndWarn(const std::string& file);
 
 int render(const CommonOptions& common, const RenderOptions& options);
 int bench(const CommonOptions& common, const BenchOptions& options);

@@ -82,7 +82,9 @@ std::string ReferenceCache::key(const ReferenceRequest& r) const {
     std::sort(siblings.begin(), siblings.end());
     for (const auto& s : siblings) h = fnv1a(fileBytes(s), h);
   }
-  if (scene.environment) h = fnv1a(fileBytes(scene.environment->path), h);
+  // The default environment (no file) is a constant and needs no hash.
+  if (scene.environment && !scene.environment->path.empty())
+    h = fnv1a(fileBytes(scene.environment->path), h);
   h = fnv1a(fileBytes(graph_), h);
   for (const std::string& p : r.params) h = fnv1a(p + ";", h);
   char numbers[160];

@@ -122,11 +122,13 @@ TEST(Errors, IndexOutOfRange) {
 TEST(Errors, UnsupportedRequiredExtension) {
   TempDir dir;
   GltfBuilder b = oneTriangle();
-  b.doc()["extensionsUsed"] = {"KHR_draco_mesh_compression"};
-  b.doc()["extensionsRequired"] = {"KHR_draco_mesh_compression"};
-  writeFile(dir / "draco.gltf", b.str());
-  EXPECT_THAT(errorOf([&] { loadScene(dir / "draco.gltf"); }),
-              HasSubstr("extensionsRequired: unsupported extension 'KHR_draco_mesh_compression'"));
+  b.doc()["extensionsUsed"] = {"EXT_mesh_gpu_instancing"};
+  b.doc()["extensionsRequired"] = {"EXT_mesh_gpu_instancing"};
+  writeFile(dir / "instancing.gltf", b.str());
+  EXPECT_THAT(errorOf([&] { loadScene(dir / "instancing.gltf"); }),
+              HasSubstr("instancing.gltf: extensionsRequired: unsupported extension "
+                        "'EXT_mesh_gpu_instancing' (the file cannot be read without it; "
+                        "supported: EXT_meshopt_compression, KHR_draco_mesh_compression"));
 }
 
 // Scene description type errors: the message is "<file>: <json path>: <expectation>".

@@ -125,14 +125,19 @@ GltfBuilder::GltfBuilder() {
           {"bufferViews", nlohmann::json::array()}};
 }
 
-int GltfBuilder::addAccessor(const void* data, size_t bytes, int componentType, size_t count,
-                             const std::string& type) {
+int GltfBuilder::addBufferView(const void* data, size_t bytes) {
   while (bin_.size() % 4) bin_.push_back(0);
   size_t offset = bin_.size();
   const auto* p = static_cast<const uint8_t*>(data);
   bin_.insert(bin_.end(), p, p + bytes);
   int view = static_cast<int>(doc_["bufferViews"].size());
   doc_["bufferViews"].push_back({{"buffer", 0}, {"byteOffset", offset}, {"byteLength", bytes}});
+  return view;
+}
+
+int GltfBuilder::addAccessor(const void* data, size_t bytes, int componentType, size_t count,
+                             const std::string& type) {
+  int view = addBufferView(data, bytes);
   int accessor = static_cast<int>(doc_["accessors"].size());
   doc_["accessors"].push_back(
       {{"bufferView", view}, {"componentType", componentType}, {"count", count}, {"type", type}});
@@ -163,9 +168,28 @@ int GltfBuilder::addNode(nlohmann::json node, bool root) {
 
 std::string GltfBuilder::str() const {
   nlohmann::json doc = doc_;
-  doc["buffers"] = {{{"byteLength", bin_.size()},
-                     {"uri", "data:application/octet-stream;base64," + base64(bin_)}}};
+  nlohmann::json buffers = {{{"byteLength", bin_.size()},
+                             {"uri", "data:application/octet-stream;base64," + base64(bin_)}}};
+  for (const nlohmann::json& extra : doc_.value("buffers", nlohmann::json::array()))
+    buffers.push_back(extra);
+  doc["buffers"] = buffers;
   return doc.dump(1);
+}
+
+std::string GltfBuilder::glb() const {
+  nlohmann::json doc = doc_;
+  nlohmann::json buffers = {{{"byteLength", bin_.size()}}};
+  for (const nlohmann::json& extra : doc_.value("buffers", nlohmann::json::array()))
+    buffers.push_back(extra);
+  doc["buffers"] = buffers;
+  std::string json = doc.dump();
+  while (json.size() % 4) json += ' ';
+  std::string bin(bin_.begin(), bin_.end());
+  while (bin.size() % 4) bin += '\0';
+  auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  return "glTF" + u32(2) + u32(uint32_t(12 + 8 + json.size() + 8 + bin.size())) +
+         u32(uint32_t(json.size())) + "JSON" + json + u32(uint32_t(bin.size())) + "BIN" +
+         std::string(1, '\0') + bin;
 }
 
 BvhTriangle sceneTriangle(const Scene& scene, uint32_t t) {

@@ -53,6 +53,8 @@ class GltfBuilder {
   GltfBuilder();
   nlohmann::json& doc() { return doc_; }
 
+  // Appends bytes (4-byte aligned) to buffer 0 and adds a view of them; returns the view.
+  int addBufferView(const void* data, size_t bytes);
   // Adds a tightly packed accessor; returns its index.
   int addAccessor(const void* data, size_t bytes, int componentType, size_t count,
                   const std::string& type);
@@ -63,7 +65,11 @@ class GltfBuilder {
   // Appends a node and returns its index; it is also made a root of scene 0 if `root`.
   int addNode(nlohmann::json node, bool root = true);
 
+  // The file as .gltf text, buffer 0 a data URI. Buffers the test put into doc()["buffers"]
+  // follow it as buffers 1, 2, ...
   std::string str() const;
+  // The same as binary glTF: buffer 0 is the BIN chunk.
+  std::string glb() const;
 
  private:
   nlohmann::json doc_;

@@ -4,7 +4,12 @@
 // big arrays can be uploaded to GPU storage buffers as they are (std430-compatible structs):
 //
 //   - glTF 2.0 (.gltf / .glb) geometry, metallic-roughness materials, textures,
-//     KHR_lights_punctual lights and perspective cameras;
+//     KHR_lights_punctual lights and perspective cameras, with the extensions exporters use:
+//     EXT_meshopt_compression and KHR_draco_mesh_compression (decoded on load),
+//     KHR_mesh_quantization, KHR_texture_transform (applied in the shaders' uv lookup),
+//     KHR_materials_pbrSpecularGlossiness (converted to metallic-roughness), and
+//     KHR_materials_emissive_strength. A required extension outside this list is an error;
+//     an optional one is a warning (docs/scenes.md lists what is approximated);
 //   - a scene description (*.scene.json) that wraps a glTF file and adds material overrides,
 //     a sun, an environment map, a camera and a camera path.
 //
@@ -28,6 +33,10 @@
 //   }
 //
 // Unknown fields are errors, so that a typo does not silently change a benchmark.
+//
+// Defaults, each announced in Scene::warnings: a scene with no emitter, punctual light, sun or
+// environment is lit by a neutral white environment (radiance 1); without a camera from the
+// glTF file or the description, the camera frames the bounding box from outside (from +Z).
 //
 // Units follow glTF: metres, radians inside the glTF file, degrees in the scene description,
 // point/spot intensity in candela, directional intensity in lux, emission as linear radiance.
@@ -111,10 +120,27 @@ struct SceneTexture {
   Sampler sampler;
 };
 
+// KHR_texture_transform of one texture reference: the uv a texture is sampled at is
+// offset + rotate(rotation) * (scale * uv), with the extension's rotation convention
+// (u' = cos r * u + sin r * v, v' = -sin r * u + cos r * v).
+struct TextureTransform {
+  glm::vec2 offset{0.0f};
+  float rotation = 0.0f;  // radians
+  glm::vec2 scale{1.0f};
+
+  glm::vec2 apply(glm::vec2 uv) const;
+  // Row-major 2x2 linear part (x, y: the row giving u'; z, w: the row giving v').
+  glm::vec4 linearPart() const;
+  bool isIdentity() const {
+    return offset == glm::vec2(0.0f) && rotation == 0.0f && scale == glm::vec2(1.0f);
+  }
+};
+
 // Reference from a material to Scene::textures.
 struct TextureRef {
   int32_t texture = -1;   // index into Scene::textures, -1 when absent
   uint32_t texCoord = 0;  // glTF TEXCOORD set; only set 0 is loaded into Vertex::u/v
+  TextureTransform transform;
 
   bool valid() const { return texture >= 0; }
 };
@@ -173,7 +199,7 @@ struct Sun {
 
 // Equirectangular environment map, linear float RGB.
 struct EnvironmentMap {
-  std::filesystem::path path;
+  std::filesystem::path path;  // empty for the default white environment (no file)
   uint32_t width = 0;
   uint32_t height = 0;
   std::vector<float> rgb;  // width * height * 3 floats, rows top (+Y) to bottom
@@ -245,17 +271,20 @@ struct Scene {
 
   std::vector<PunctualLight> lights;
   std::optional<Sun> sun;
+  // The scene description's, or a neutral white one (empty path) when nothing emits light.
   std::optional<EnvironmentMap> environment;
   std::vector<EmissiveTriangle> emissiveTriangles;  // triangles with emission > 0 and area > 0
 
   std::vector<Camera> gltfCameras;  // perspective cameras found on glTF nodes
   // The active camera: the scene description's, else the first glTF camera, else one that
-  // frames the scene bounds.
+  // frames the scene bounds from outside (with a warning).
   Camera camera;
   CameraPath cameraPath;
 
-  Bounds3 bounds;                     // of all vertices
-  std::vector<std::string> warnings;  // things skipped while loading (e.g. line primitives)
+  Bounds3 bounds;  // of all vertices
+  // Things skipped while loading (e.g. line primitives, unsupported optional extensions) and
+  // defaults chosen (camera, white environment); the command-line tools print them.
+  std::vector<std::string> warnings;
 
   size_t triangleCount() const { return triangleMaterials.size(); }
   glm::uvec3 triangle(size_t i) const {

@@ -15,6 +15,7 @@
 #include <set>
 
 #include "../json_text.h"
+#include "gltf_compression.h"
 #include "guidegraph/scene.h"
 #include "internal.h"
 
@@ -25,11 +26,112 @@ using Json = nlohmann::json;
 
 // Elements of an accessor without a buffer view (zeros, maybe sparse) are allocated from the
 // claimed count alone, so that count is bounded; with a buffer view its bytes bound it.
-constexpr size_t kMaxAccessorCount = size_t(1) << 28;
+constexpr size_t kMaxAccessorCount = detail::kMaxAccessorCount;
 
-// Extensions whose absence from this loader would change what the file means.
-const std::set<std::string> kSupportedRequiredExtensions = {
-    "KHR_lights_punctual", "KHR_materials_emissive_strength", "KHR_mesh_quantization"};
+// Extensions this loader reads in full: a file may require them.
+const std::set<std::string> kSupportedExtensions = {"EXT_meshopt_compression",
+                                                    "KHR_draco_mesh_compression",
+                                                    "KHR_lights_punctual",
+                                                    "KHR_materials_emissive_strength",
+                                                    "KHR_materials_pbrSpecularGlossiness",
+                                                    "KHR_mesh_quantization",
+                                                    "KHR_texture_transform"};
+
+// Extensions read in part, with what is left out: a file that requires one is refused, one
+// that only uses it loads with a warning saying what is ignored.
+const std::map<std::string, std::string> kPartlySupportedExtensions = {
+    {"KHR_materials_specular", "only specularFactor is read"}};
+
+std::string joined(const std::set<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+// glTF texture references name a texture and a TEXCOORD set; textureInfo objects of base
+// colour, emissive and metallic-roughness share one type, normal textures have their own.
+struct TextureInfoView {
+  int index = -1;
+  int texCoord = 0;
+  const tinygltf::ExtensionMap* extensions = nullptr;
+};
+
+TextureInfoView textureInfoOf(const tinygltf::TextureInfo& info) {
+  return {info.index, info.texCoord, &info.extensions};
+}
+TextureInfoView textureInfoOf(const tinygltf::NormalTextureInfo& info) {
+  return {info.index, info.texCoord, &info.extensions};
+}
+
+// A textureInfo given as the raw extension JSON (KHR_materials_pbrSpecularGlossiness's
+// textures reach us only as tinygltf::Value).
+TextureInfoView textureInfoOf(const tinygltf::Value& info,
+                              tinygltf::ExtensionMap& extensionsStorage) {
+  TextureInfoView view;
+  if (!info.IsObject()) return view;
+  if (info.Get("index").IsInt()) view.index = info.Get("index").GetNumberAsInt();
+  if (info.Get("texCoord").IsInt()) view.texCoord = info.Get("texCoord").GetNumberAsInt();
+  const tinygltf::Value& extensions = info.Get("extensions");
+  if (extensions.IsObject())
+    for (const std::string& key : extensions.Keys()) extensionsStorage[key] = extensions.Get(key);
+  view.extensions = &extensionsStorage;
+  return view;
+}
+
+float srgbToLinear(float c) {
+  return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+// --- KHR_materials_pbrSpecularGlossiness -> metallic-roughness ---------------------------------
+// The conversion of the Khronos sample viewer and glTF-Transform: solve for the metallic value
+// that reproduces the specular colour's perceived brightness over the diffuse one, then
+// blend the base colour from the diffuse (dielectric) and specular (metal) interpretations.
+
+constexpr float kDielectricSpecular = 0.04f;
+
+float perceivedBrightness(const glm::vec3& c) {
+  return std::sqrt(0.299f * c.r * c.r + 0.587f * c.g * c.g + 0.114f * c.b * c.b);
+}
+
+float solveMetallic(float diffuse, float specular, float oneMinusSpecularStrength) {
+  if (specular < kDielectricSpecular) return 0.0f;
+  float a = kDielectricSpecular;
+  float b = diffuse * oneMinusSpecularStrength / (1.0f - kDielectricSpecular) + specular -
+            2.0f * kDielectricSpecular;
+  float c = kDielectricSpecular - specular;
+  float discriminant = std::max(b * b - 4.0f * a * c, 0.0f);
+  return std::clamp((-b + std::sqrt(discriminant)) / (2.0f * a), 0.0f, 1.0f);
+}
+
+struct MetalRough {
+  glm::vec3 baseColor{1.0f};
+  float metallic = 0.0f;
+};
+
+// Linear diffuse and specular colours to a linear base colour and metallic value.
+MetalRough specularGlossinessToMetalRough(const glm::vec3& diffuse, const glm::vec3& specular) {
+  float oneMinusSpecularStrength = 1.0f - std::max({specular.r, specular.g, specular.b});
+  MetalRough out;
+  out.metallic = solveMetallic(perceivedBrightness(diffuse), perceivedBrightness(specular),
+                               oneMinusSpecularStrength);
+  constexpr float kEpsilon = 1e-6f;
+  glm::vec3 fromDiffuse = diffuse * oneMinusSpecularStrength / (1.0f - kDielectricSpecular) /
+                          std::max(1.0f - out.metallic, kEpsilon);
+  glm::vec3 fromSpecular =
+      (specular - kDielectricSpecular * (1.0f - out.metallic)) / std::max(out.metallic, kEpsilon);
+  out.baseColor = glm::clamp(glm::mix(fromDiffuse, fromSpecular, out.metallic * out.metallic),
+                             glm::vec3(0.0f), glm::vec3(1.0f));
+  return out;
+}
+
+// What a spec-gloss material said, kept until its textures are decoded.
+struct SpecularGlossiness {
+  uint32_t material = 0;
+  glm::vec4 diffuseFactor{1.0f};
+  glm::vec3 specularFactor{1.0f};
+  float glossinessFactor = 1.0f;
+  TextureRef specularGlossinessTexture;
+};
 
 std::string trim(std::string s) {
   while (!s.empty() && std::isspace(static_cast<unsigned char>(s.back()))) s.pop_back();
@@ -207,15 +309,15 @@ class GltfImporter {
       : model_(model), path_(path), label_(detail::fileLabel(path)), options_(options) {}
 
   Scene run() {
-    checkRequiredExtensions();
+    checkExtensions();
     scene_.sourcePath = path_;
     scene_.gltfPath = path_;
     for (size_t i = 0; i < model_.materials.size(); ++i)
       scene_.materials.push_back(convertMaterial(model_.materials[i], static_cast<int>(i)));
     loadTextures();
+    for (const SpecularGlossiness& sg : specularGlossiness_) convertSpecularGlossiness(sg);
     for (int root : rootNodes()) visitNode(root, glm::mat4(1.0f));
     if (!scene_.gltfCameras.empty()) scene_.camera = scene_.gltfCameras.front();
-    detail::finalizeScene(scene_, !scene_.gltfCameras.empty());
     return std::move(scene_);
   }
 
@@ -224,11 +326,28 @@ class GltfImporter {
     throw Error(label_ + ": " + where + ": " + what);
   }
 
-  void checkRequiredExtensions() const {
+  // A required extension we cannot read would change what the file means: refuse it. An
+  // optional one only loses detail: load, and say which ones were ignored.
+  void checkExtensions() {
     for (const std::string& ext : model_.extensionsRequired) {
-      if (!kSupportedRequiredExtensions.count(ext))
-        fail("extensionsRequired", "unsupported extension '" + ext + "'");
+      if (!kSupportedExtensions.count(ext))
+        fail("extensionsRequired", "unsupported extension '" + ext +
+                                       "' (the file cannot be read without it; supported: " +
+                                       joined(kSupportedExtensions) + ")");
     }
+    std::set<std::string> ignored;
+    for (const std::string& ext : model_.extensionsUsed) {
+      if (kSupportedExtensions.count(ext)) continue;
+      auto partly = kPartlySupportedExtensions.find(ext);
+      if (partly != kPartlySupportedExtensions.end())
+        scene_.warnings.push_back("extensionsUsed: " + ext + " is read in part: " + partly->second);
+      else
+        ignored.insert(ext);
+    }
+    if (!ignored.empty())
+      scene_.warnings.push_back("extensionsUsed: ignored unsupported optional extension" +
+                                std::string(ignored.size() > 1 ? "s " : " ") + joined(ignored) +
+                                " (the file may look different from other viewers)");
   }
 
   // --- node hierarchy -------------------------------------------------------------------------
@@ -582,16 +701,56 @@ class GltfImporter {
 
   // --- materials and textures -----------------------------------------------------------------
 
-  TextureRef textureRef(int index, int texCoord, const std::string& where) {
-    if (index < 0) return {};
-    if (index >= static_cast<int>(model_.textures.size()))
-      fail(where + ".index", "texture " + std::to_string(index) + " does not exist");
+  TextureRef textureRef(const TextureInfoView& info, const std::string& where) {
+    if (info.index < 0) return {};
+    if (info.index >= static_cast<int>(model_.textures.size()))
+      fail(where + ".index", "texture " + std::to_string(info.index) + " does not exist");
+    TextureRef ref;
+    ref.texture = info.index;
+    int texCoord = info.texCoord;
+    if (info.extensions) {
+      auto it = info.extensions->find("KHR_texture_transform");
+      if (it != info.extensions->end())
+        ref.transform =
+            textureTransform(it->second, where + ".extensions.KHR_texture_transform", texCoord);
+    }
     if (texCoord != 0) {
       // Only TEXCOORD_0 reaches the vertex array; the reference is kept for completeness.
       scene_.warnings.push_back(where + ": uses TEXCOORD_" + std::to_string(texCoord) +
                                 ", only TEXCOORD_0 is loaded");
     }
-    return {index, static_cast<uint32_t>(std::max(texCoord, 0))};
+    ref.texCoord = static_cast<uint32_t>(std::max(texCoord, 0));
+    return ref;
+  }
+
+  // Reads KHR_texture_transform; its texCoord, when given, overrides the textureInfo's.
+  TextureTransform textureTransform(const tinygltf::Value& ext, const std::string& where,
+                                    int& texCoord) const {
+    if (!ext.IsObject()) fail(where, "expected an object");
+    auto number = [&](const tinygltf::Value& v, const std::string& field) {
+      double d = v.GetNumberAsDouble();
+      if (!v.IsNumber() || !std::isfinite(d) || std::abs(d) > 3.4e38)
+        fail(where + "." + field, "expected a finite number");
+      return static_cast<float>(d);
+    };
+    auto vec2 = [&](const char* field, glm::vec2 fallback) {
+      if (!ext.Has(field)) return fallback;
+      const tinygltf::Value& v = ext.Get(field);
+      if (!v.IsArray() || v.ArrayLen() != 2) fail(where + "." + field, "expected 2 numbers");
+      return glm::vec2(number(v.Get(0), std::string(field) + "[0]"),
+                       number(v.Get(1), std::string(field) + "[1]"));
+    };
+    TextureTransform t;
+    t.offset = vec2("offset", glm::vec2(0.0f));
+    t.scale = vec2("scale", glm::vec2(1.0f));
+    if (ext.Has("rotation")) t.rotation = number(ext.Get("rotation"), "rotation");
+    if (ext.Has("texCoord")) {
+      const tinygltf::Value& v = ext.Get("texCoord");
+      if (!v.IsInt() || v.GetNumberAsInt() < 0)
+        fail(where + ".texCoord", "expected a non-negative integer");
+      texCoord = v.GetNumberAsInt();
+    }
+    return t;
   }
 
   Material convertMaterial(const tinygltf::Material& src, int index) {
@@ -622,16 +781,128 @@ class GltfImporter {
     m.alphaCutoff = static_cast<float>(src.alphaCutoff);
     m.doubleSided = src.doubleSided;
     m.normalScale = static_cast<float>(src.normalTexture.scale);
-    m.baseColorTexture = textureRef(pbr.baseColorTexture.index, pbr.baseColorTexture.texCoord,
+    m.baseColorTexture = textureRef(textureInfoOf(pbr.baseColorTexture),
                                     where + ".pbrMetallicRoughness.baseColorTexture");
     m.metallicRoughnessTexture =
-        textureRef(pbr.metallicRoughnessTexture.index, pbr.metallicRoughnessTexture.texCoord,
+        textureRef(textureInfoOf(pbr.metallicRoughnessTexture),
                    where + ".pbrMetallicRoughness.metallicRoughnessTexture");
-    m.normalTexture =
-        textureRef(src.normalTexture.index, src.normalTexture.texCoord, where + ".normalTexture");
-    m.emissiveTexture = textureRef(src.emissiveTexture.index, src.emissiveTexture.texCoord,
-                                   where + ".emissiveTexture");
+    m.normalTexture = textureRef(textureInfoOf(src.normalTexture), where + ".normalTexture");
+    m.emissiveTexture = textureRef(textureInfoOf(src.emissiveTexture), where + ".emissiveTexture");
+    auto specGloss = src.extensions.find("KHR_materials_pbrSpecularGlossiness");
+    if (specGloss != src.extensions.end())
+      readSpecularGlossiness(specGloss->second, index,
+                             where + ".extensions.KHR_materials_pbrSpecularGlossiness", m);
     return m;
+  }
+
+  // The spec-gloss parameters replace pbrMetallicRoughness (the extension's own rule); the
+  // colours are converted once the textures are decoded (convertSpecularGlossiness).
+  void readSpecularGlossiness(const tinygltf::Value& ext, int index, const std::string& where,
+                              Material& m) {
+    if (!ext.IsObject()) fail(where, "expected an object");
+    // `count` numbers in [0, 1]: an array, or a plain number when count is 1.
+    auto numbers = [&](const char* field, int count, float* out) {
+      if (!ext.Has(field)) return;
+      const tinygltf::Value& v = ext.Get(field);
+      auto unit = [&](const tinygltf::Value& n, const std::string& at) {
+        double d = n.GetNumberAsDouble();
+        if (!n.IsNumber() || !(d >= 0.0 && d <= 1.0)) fail(at, "expected a number in [0, 1]");
+        return static_cast<float>(d);
+      };
+      if (count == 1) {
+        out[0] = unit(v, where + "." + field);
+        return;
+      }
+      if (!v.IsArray() || static_cast<int>(v.ArrayLen()) != count)
+        fail(where + "." + field, "expected " + std::to_string(count) + " numbers");
+      for (int i = 0; i < count; ++i)
+        out[i] = unit(v.Get(i), where + "." + field + "[" + std::to_string(i) + "]");
+    };
+    SpecularGlossiness sg;
+    sg.material = static_cast<uint32_t>(index);
+    numbers("diffuseFactor", 4, &sg.diffuseFactor.x);
+    numbers("specularFactor", 3, &sg.specularFactor.x);
+    numbers("glossinessFactor", 1, &sg.glossinessFactor);
+    tinygltf::ExtensionMap diffuseExtensions, specularExtensions;
+    m.baseColorTexture = textureRef(textureInfoOf(ext.Get("diffuseTexture"), diffuseExtensions),
+                                    where + ".diffuseTexture");
+    sg.specularGlossinessTexture =
+        textureRef(textureInfoOf(ext.Get("specularGlossinessTexture"), specularExtensions),
+                   where + ".specularGlossinessTexture");
+    m.metallicRoughnessTexture = {};
+    specularGlossiness_.push_back(sg);
+  }
+
+  // Mean linear colour of a decoded texture (sRGB-decoded where `srgb`), or `fallback` when
+  // it has no texels (textures not loaded).
+  glm::vec4 meanColor(const TextureRef& ref, bool srgb, glm::vec4 fallback) const {
+    if (!ref.valid()) return fallback;
+    const SceneTexture& t = scene_.textures[size_t(ref.texture)];
+    size_t pixels = size_t(t.width) * t.height;
+    if (pixels == 0 || t.rgba8.size() < pixels * 4) return fallback;
+    glm::dvec4 sum(0.0);
+    for (size_t i = 0; i < pixels; ++i) {
+      for (int c = 0; c < 4; ++c) {
+        float v = t.rgba8[4 * i + size_t(c)] / 255.0f;
+        sum[c] += (srgb && c < 3) ? srgbToLinear(v) : v;
+      }
+    }
+    return glm::vec4(sum / double(pixels));
+  }
+
+  // Converts one spec-gloss material. Exact for factors; with textures, see docs/scenes.md:
+  // the diffuse texture is kept as the base colour texture, scaled so its mean becomes the
+  // converted base colour, and a specular-glossiness texture becomes a new metallic-roughness
+  // texture whose metallic values are solved per texel against the mean diffuse colour.
+  void convertSpecularGlossiness(const SpecularGlossiness& sg) {
+    Material& m = scene_.materials[sg.material];
+    glm::vec4 diffuseMean = sg.diffuseFactor * meanColor(m.baseColorTexture, true, glm::vec4(1.0f));
+    glm::vec4 specGlossMean = meanColor(sg.specularGlossinessTexture, true, glm::vec4(1.0f));
+    glm::vec3 specularMean = sg.specularFactor * glm::vec3(specGlossMean);
+    MetalRough converted = specularGlossinessToMetalRough(glm::vec3(diffuseMean), specularMean);
+
+    glm::vec3 baseColor = converted.baseColor;
+    if (m.baseColorTexture.valid()) {
+      // The texture multiplies the factor: choose the factor that maps the texture's mean to
+      // the converted colour.
+      glm::vec3 textureMean =
+          glm::vec3(diffuseMean) / glm::max(glm::vec3(sg.diffuseFactor), glm::vec3(1e-6f));
+      baseColor = glm::clamp(converted.baseColor / glm::max(textureMean, glm::vec3(1e-6f)),
+                             glm::vec3(0.0f), glm::vec3(1.0f));
+    }
+    m.baseColorFactor = glm::vec4(baseColor, sg.diffuseFactor.a);
+    m.metallicFactor = converted.metallic;
+    m.roughnessFactor = 1.0f - sg.glossinessFactor * specGlossMean.a;
+    if (!sg.specularGlossinessTexture.valid()) return;
+
+    const SceneTexture& source = scene_.textures[size_t(sg.specularGlossinessTexture.texture)];
+    SceneTexture metalRough;
+    metalRough.name = source.name + " (metallic-roughness from specular-glossiness)";
+    metalRough.width = source.width;
+    metalRough.height = source.height;
+    metalRough.sampler = source.sampler;
+    size_t pixels = size_t(source.width) * source.height;
+    if (source.rgba8.size() >= pixels * 4) {
+      metalRough.rgba8.resize(pixels * 4);
+      for (size_t i = 0; i < pixels; ++i) {
+        const uint8_t* texel = &source.rgba8[4 * i];
+        glm::vec3 specular = sg.specularFactor * glm::vec3(srgbToLinear(texel[0] / 255.0f),
+                                                           srgbToLinear(texel[1] / 255.0f),
+                                                           srgbToLinear(texel[2] / 255.0f));
+        float glossiness = sg.glossinessFactor * texel[3] / 255.0f;
+        MetalRough local = specularGlossinessToMetalRough(glm::vec3(diffuseMean), specular);
+        uint8_t* out = &metalRough.rgba8[4 * i];
+        out[0] = 255;  // occlusion: none
+        out[1] = static_cast<uint8_t>(std::lround((1.0f - glossiness) * 255.0f));
+        out[2] = static_cast<uint8_t>(std::lround(local.metallic * 255.0f));
+        out[3] = 255;
+      }
+    }
+    m.metallicFactor = 1.0f;
+    m.roughnessFactor = 1.0f;
+    m.metallicRoughnessTexture = sg.specularGlossinessTexture;
+    m.metallicRoughnessTexture.texture = static_cast<int32_t>(scene_.textures.size());
+    scene_.textures.push_back(std::move(metalRough));
   }
 
   // glTF stores base colour and emissive textures sRGB-encoded, everything else linear.
@@ -697,6 +968,7 @@ class GltfImporter {
   LoadOptions options_;
   Scene scene_;
   std::optional<uint32_t> defaultMaterial_;
+  std::vector<SpecularGlossiness> specularGlossiness_;
 };
 
 // The JSON part of a .gltf or .glb file; empty when a .glb header is malformed (tinygltf
@@ -768,9 +1040,31 @@ void precheckGltfJson(const std::string& text, const std::string& label) {
   });
 }
 
+// The file as tinygltf accepts it (see prepareForTinygltf), or nothing when it needs no change.
+std::optional<std::string> preparedForTinygltf(const std::string& bytes, const std::string& json,
+                                               bool binary) {
+  Json doc = Json::parse(json, nullptr, false);
+  if (!doc.is_object()) return std::nullopt;
+  std::optional<Json> patched = detail::prepareForTinygltf(doc);
+  if (!patched) return std::nullopt;
+  std::string text = patched->dump();
+  if (!binary) return text;
+  // GLB chunks are 4-byte aligned; JSON chunks pad with spaces.
+  while (text.size() % 4 != 0) text += ' ';
+  uint32_t oldJsonLength;
+  std::memcpy(&oldJsonLength, bytes.data() + 12, sizeof oldJsonLength);
+  std::string rest = bytes.substr(20 + size_t(oldJsonLength));  // the BIN chunk, if any
+  auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), sizeof v); };
+  uint32_t total = static_cast<uint32_t>(20 + text.size() + rest.size());
+  return bytes.substr(0, 8) + u32(total) + u32(static_cast<uint32_t>(text.size())) +
+         u32(0x4E4F534Au) + text + rest;
+}
+
 }  // namespace
 
-Scene loadGltf(const std::filesystem::path& path, const LoadOptions& options) {
+namespace detail {
+
+Scene importGltf(const std::filesystem::path& path, const LoadOptions& options) {
   const std::string label = detail::fileLabel(path);
   if (!detail::isRegularFile(path)) throw Error(label + ": file not found");
 
@@ -785,20 +1079,42 @@ Scene loadGltf(const std::filesystem::path& path, const LoadOptions& options) {
     if (!in) throw Error(label + ": cannot open file");
     bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   }
-  precheckGltfJson(gltfJson(bytes, ext == ".glb"), label);
+  const bool binary = ext == ".glb";
+  const std::string json = gltfJson(bytes, binary);
+  precheckGltfJson(json, label);
 
   tinygltf::TinyGLTF loader;
   loader.SetImageLoader(&keepEncodedImage, nullptr);
   tinygltf::Model model;
   std::string err, warn;
-  bool ok = ext == ".glb" ? loader.LoadBinaryFromFile(&model, &err, &warn, path.string())
-                          : loader.LoadASCIIFromFile(&model, &err, &warn, path.string());
+  bool ok = false;
+  if (std::optional<std::string> patched = preparedForTinygltf(bytes, json, binary)) {
+    const std::string baseDir = path.parent_path().string();
+    ok = binary ? loader.LoadBinaryFromMemory(
+                      &model, &err, &warn, reinterpret_cast<const unsigned char*>(patched->data()),
+                      static_cast<unsigned int>(patched->size()), baseDir)
+                : loader.LoadASCIIFromString(&model, &err, &warn, patched->data(),
+                                             static_cast<unsigned int>(patched->size()), baseDir);
+  } else {
+    ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path.string())
+                : loader.LoadASCIIFromFile(&model, &err, &warn, path.string());
+  }
   if (!ok) {
     if (err.empty()) err = trim(warn);
     throw Error(label + ": broken glTF: " + trim(err));
   }
+  detail::decodeMeshoptBufferViews(model, label);
+  detail::decodeDracoPrimitives(model, label);
   Scene scene = GltfImporter(model, path, options).run();
   if (!warn.empty()) scene.warnings.push_back("tinygltf: " + trim(warn));
+  return scene;
+}
+
+}  // namespace detail
+
+Scene loadGltf(const std::filesystem::path& path, const LoadOptions& options) {
+  Scene scene = detail::importGltf(path, options);
+  detail::finalizeScene(scene, !scene.gltfCameras.empty());
   return scene;
 }
 

@@ -11,6 +11,10 @@
 
 namespace guidegraph::detail {
 
+// Elements of a glTF accessor (or of a decoded compressed view) are allocated from a count
+// the file claims, so that count is bounded.
+inline constexpr size_t kMaxAccessorCount = size_t(1) << 28;
+
 struct DecodedImage {
   uint32_t width = 0;
   uint32_t height = 0;
@@ -35,8 +39,13 @@ inline std::string fileLabel(const std::filesystem::path& path) {
   return path.string();
 }
 
-// Fills in what depends on the final materials/geometry: emissive triangles and a fallback
-// camera when no camera was given.
+// Reads a glTF file into a Scene without the defaults finalizeScene adds (a scene description
+// may still bring its own camera and lights).
+Scene importGltf(const std::filesystem::path& path, const LoadOptions& options);
+
+// Fills in what depends on the final materials, geometry and lights: emissive triangles, and
+// the defaults, each announced in Scene::warnings: a camera framing the bounds from outside
+// when none was given, a neutral white environment when nothing emits light.
 void finalizeScene(Scene& scene, bool haveCamera);
 
 }  // namespace guidegraph::detail

@@ -39,6 +39,24 @@ Camera framingCamera(const Bounds3& bounds) {
   return camera;
 }
 
+bool hasAnyLight(const Scene& scene) {
+  bool sunShines = scene.sun && std::max({scene.sun->radiance.r, scene.sun->radiance.g,
+                                          scene.sun->radiance.b}) > 0.0f;
+  // An environment counts even at intensity 0: somebody chose it.
+  return !scene.emissiveTriangles.empty() || !scene.lights.empty() || sunShines ||
+         scene.environment.has_value();
+}
+
+// Uniform radiance 1 from every direction: what glTF viewers light an unlit file with. It
+// has no file (`path` stays empty).
+EnvironmentMap neutralEnvironment() {
+  EnvironmentMap env;
+  env.width = 8;
+  env.height = 4;
+  env.rgb.assign(size_t(env.width) * env.height * 3, 1.0f);
+  return env;
+}
+
 // Which materials at least one triangle uses.
 std::vector<bool> usedMaterials(const Scene& scene) {
   std::vector<bool> used(scene.materials.size(), false);
@@ -48,6 +66,17 @@ std::vector<bool> usedMaterials(const Scene& scene) {
 }
 
 }  // namespace
+
+glm::vec2 TextureTransform::apply(glm::vec2 uv) const {
+  glm::vec4 m = linearPart();
+  return offset + glm::vec2(m.x * uv.x + m.y * uv.y, m.z * uv.x + m.w * uv.y);
+}
+
+glm::vec4 TextureTransform::linearPart() const {
+  // Rotation times scale, the order KHR_texture_transform prescribes (T * R * S).
+  float c = std::cos(rotation), s = std::sin(rotation);
+  return {c * scale.x, s * scale.y, -s * scale.x, c * scale.y};
+}
 
 bool Material::isEmissive() const {
   glm::vec3 e = emission();
@@ -154,7 +183,18 @@ namespace detail {
 
 void finalizeScene(Scene& scene, bool haveCamera) {
   scene.emissiveTriangles = findEmissiveTriangles(scene);
-  if (!haveCamera) scene.camera = framingCamera(scene.bounds);
+  if (!haveCamera) {
+    scene.camera = framingCamera(scene.bounds);
+    scene.warnings.push_back(
+        "no usable camera (the glTF file has no perspective camera and no scene description "
+        "sets one): the default camera frames the bounding box from outside, from +Z");
+  }
+  if (!hasAnyLight(scene)) {
+    scene.environment = neutralEnvironment();
+    scene.warnings.push_back(
+        "no light (no emissive material, punctual light, sun or environment): the scene is lit "
+        "by a neutral white environment of radiance 1, as glTF viewers do");
+  }
 }
 
 }  // namespace detail

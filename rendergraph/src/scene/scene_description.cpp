@@ -314,7 +314,7 @@ Scene loadSceneDescription(const std::filesystem::path& path, const LoadOptions&
   std::filesystem::path gltfPath = dir / gltfIt->get<std::string>();
   if (!detail::isRegularFile(gltfPath)) r.fail("gltf", "file not found: " + gltfPath.string());
 
-  Scene scene = loadGltf(gltfPath, options);
+  Scene scene = detail::importGltf(gltfPath, options);
   scene.sourcePath = path;
   scene.gltfPath = gltfPath;
   bool haveCamera = !scene.gltfCameras.empty();
