@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "guidegraph/image_io.h"
+#include "scene/test_util.h"
 #include "test_common.h"
 
 namespace guidegraph::test {
@@ -223,6 +224,23 @@ TEST(CliErrors, ReferenceOutProblemsAreFoundBeforeRendering) {
 }
 
 // --- graph --scene --------------------------------------------------------------------------
+
+// The defaults the loader chose reach the user: a glTF without light or camera prints both
+// warnings, naming the file.
+TEST(CliGraph, PrintsTheScenesWarnings) {
+  TempDir dir;
+  GltfBuilder b;
+  int pos = b.addFloats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3");
+  b.doc()["meshes"] = {{{"primitives", {{{"attributes", {{"POSITION", pos}}}}}}}};
+  b.addNode({{"mesh", 0}});
+  writeFile(dir / "unlit.gltf", b.str());
+  std::string scene = (dir / "unlit.gltf").string();
+  CommandResult r = runCli("graph " + (sourceDir() / "graphs/pt.json").string() +
+                           " --size 16x16 --scene " + scene);
+  EXPECT_EQ(r.code, 0) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("guidegraph: warning: " + scene + ": no light"));
+  EXPECT_THAT(r.output, HasSubstr("guidegraph: warning: " + scene + ": no usable camera"));
+}
 
 TEST(CliGraph, EveryShippedGraphValidatesWithAScene) {
   std::string scene = (sourceDir() / "samples/scenes/cornell-box.scene.json").string();

@@ -201,11 +201,9 @@ std::set<std::string> existingOutputs(const std::filesystem::path& dir) {
 
 }  // namespace
 
-Scene loadSceneAndWarn(const std::string& file) {
-  Scene scene = loadScene(file);
+void printSceneWarnings(const Scene& scene, const std::string& file) {
   for (const std::string& warning : scene.warnings)
     std::fprintf(stderr, "guidegraph: warning: %s: %s\n", file.c_str(), warning.c_str());
-  return scene;
 }
 
 int render(const CommonOptions& common, const RenderOptions& options) {
@@ -224,8 +222,9 @@ int render(const CommonOptions& common, const RenderOptions& options) {
   std::shared_ptr<const Scene> scene;
   std::unique_ptr<GpuScene> gpuScene;
   if (!options.scene.empty()) {
-    scene = std::make_shared<const Scene>(loadSceneAndWarn(options.scene));
+    scene = std::make_shared<const Scene>(loadScene(options.scene));
     gpuScene = std::make_unique<GpuScene>(device, scene);
+    printSceneWarnings(*scene, options.scene);
   }
   GraphOptions graphOptions;
   graphOptions.width = width;
@@ -351,9 +350,10 @@ int graph(const CommonOptions& common, const std::string& file, const std::strin
   loadPlugins(registry, common);
   auto shaders = ShaderLibrary::createDefault();
   std::unique_ptr<GpuScene> scene;
-  if (!sceneFile.empty())
-    scene = std::make_unique<GpuScene>(device,
-                                       std::make_shared<const Scene>(loadSceneAndWarn(sceneFile)));
+  if (!sceneFile.empty()) {
+    scene = std::make_unique<GpuScene>(device, std::make_shared<const Scene>(loadScene(sceneFile)));
+    printSceneWarnings(scene->scene(), sceneFile);
+  }
   GraphOptions options;
   options.width = width;
   options.height = height;

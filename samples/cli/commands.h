@@ -97,9 +97,10 @@ FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& 
                          GpuScene& scene, const GraphDesc& desc, uint32_t w, uint32_t h, int warmup,
                          int frames);
 
-// loadScene, then each of Scene::warnings on stderr ("guidegraph: warning: FILE: ..."), so
-// the defaults the loader chose (camera, white environment) and what it skipped are seen.
-Scene loadSceneAndWarn(const std::string& file);
+// Each of Scene::warnings on stderr ("guidegraph: warning: FILE: ..."), so the defaults the
+// loader chose (camera, white environment) and what it skipped are seen. Called once the
+// scene is usable, so that a scene that fails later reports only its error.
+void printSceneWarnings(const Scene& scene, const std::string& file);
 
 int render(const CommonOptions& common, const RenderOptions& options);
 int bench(const CommonOptions& common, const BenchOptions& options);

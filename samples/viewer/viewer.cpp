@@ -130,10 +130,11 @@ Viewer::Viewer(const ViewerOptions& options) : options_(options), vk_(std::make_
   registry_->loadDefaultPlugins();  // passes beyond the linked ones
   shaders_ = ShaderLibrary::createDefault();
   scene_ = std::make_shared<Scene>(loadScene(options.scene));
+  gpuScene_ = std::make_unique<GpuScene>(*device_, scene_);
+  // The defaults the loader chose (camera, white environment) and what it skipped.
   for (const std::string& warning : scene_->warnings)
     std::fprintf(stderr, "guidegraph-view: warning: %s: %s\n", options.scene.string().c_str(),
                  warning.c_str());
-  gpuScene_ = std::make_unique<GpuScene>(*device_, scene_);
   setCamera(scene_->camera);
   float radius = glm::length(scene_->bounds.diagonal()) * 0.5f;
   speed_ = std::max(0.1f, radius * 0.5f);

@@ -58,8 +58,13 @@ TEST(Sponza, GeometryOnlyGetsFlatNormalsAndDefaultMaterial) {
   }
   ASSERT_EQ(scene.materials.size(), 1u);
   EXPECT_EQ(scene.materials[0].name, "default");
-  EXPECT_EQ(detectFeatures(scene), SceneFeatures{});
-  EXPECT_TRUE(detectFeatures(scene).defines().empty());
+  // Nothing emits light, so the loader adds its neutral white environment, and says so.
+  SceneFeatures lit;
+  lit.envMap = true;
+  EXPECT_EQ(detectFeatures(scene), lit);
+  EXPECT_EQ(lit.defines(),
+            (std::vector<std::pair<std::string, std::string>>{{"HAS_ENV_MAP", "1"}}));
+  EXPECT_THAT(scene.warnings, ::testing::Contains(::testing::HasSubstr("no light")));
   EXPECT_FALSE(scene.bounds.empty());
 }
 
