@@ -216,6 +216,11 @@ std::set<std::string> existingOutputs(const std::filesystem::path& dir) {
 
 }  // namespace
 
+void printSceneWarnings(const Scene& scene, const std::string& file) {
+  for (const std::string& warning : scene.warnings)
+    std::fprintf(stderr, "guidegraph: warning: %s: %s\n", file.c_str(), warning.c_str());
+}
+
 int render(const CommonOptions& common, const RenderOptions& options) {
   auto [width, height] = parseSize(options.size);
   std::filesystem::path out;
@@ -234,6 +239,7 @@ int render(const CommonOptions& common, const RenderOptions& options) {
   if (!options.scene.empty()) {
     scene = std::make_shared<const Scene>(loadScene(options.scene));
     gpuScene = std::make_unique<GpuScene>(device, scene);
+    printSceneWarnings(*scene, options.scene);
   }
   GraphOptions graphOptions;
   graphOptions.width = width;
@@ -351,8 +357,10 @@ int graph(const CommonOptions& common, const std::string& file, const std::strin
   loadPlugins(registry, common);
   auto shaders = ShaderLibrary::createDefault();
   std::unique_ptr<GpuScene> scene;
-  if (!sceneFile.empty())
+  if (!sceneFile.empty()) {
     scene = std::make_unique<GpuScene>(device, std::make_shared<const Scene>(loadScene(sceneFile)));
+    printSceneWarnings(scene->scene(), sceneFile);
+  }
   GraphOptions options;
   options.width = width;
   options.height = height;
