@@ -805,8 +805,8 @@ class GltfImporter {
         std::string tat = at + ".transmissionTexture";
         if (!t.IsObject() || !t.Get("index").IsInt())
           fail(tat, "expected a textureInfo object with an integer index");
-        int texCoord = t.Get("texCoord").IsInt() ? t.Get("texCoord").GetNumberAsInt() : 0;
-        m.transmissionTexture = textureRef(t.Get("index").GetNumberAsInt(), texCoord, tat);
+        tinygltf::ExtensionMap extensions;
+        m.transmissionTexture = textureRef(textureInfoOf(t, extensions), tat);
       }
     }
     if (const tinygltf::Value* ext = materialExtension(src, "KHR_materials_ior", where)) {
