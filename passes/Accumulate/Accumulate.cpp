@@ -57,10 +57,10 @@ class Accumulate : public RenderPass {
     // Past maxFrames the sum is left alone and the mean stays put.
     bool add = !enabled || maxFrames == 0 || count_ < maxFrames;
     if (add) ++count_;
-    struct {
-      uint32_t count, add, enabled, width;
-    } constants{count_, add ? 1u : 0u, enabled ? 1u : 0u, ctx.width};
-    program_->setConstants(constants);
+    program_->setConstants(params());  // enabled
+    program_->setConstant("count", count_);
+    program_->setConstant("add", add ? 1 : 0);
+    program_->setConstant("width", ctx.width);
     program_->set("inputImage", ctx.texture("input"));
     program_->set("outputImage", ctx.texture("output"));
     if (params().getString("precision") == "double") {

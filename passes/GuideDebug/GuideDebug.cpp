@@ -58,13 +58,8 @@ class GuideDebug : public RenderPass {
   }
 
   void execute(ExecuteContext& ctx) override {
-    struct {
-      int32_t probeX, probeY;
-      float kMax, pad;
-    } constants{params().getInt("probeX"), params().getInt("probeY"), params().getFloat("kMax"),
-                0.0f};
     for (ComputeProgram* p : {views_.get(), probe_.get()}) {
-      p->setConstants(constants);
+      p->setConstants(params());
       p->set("frameData", *ctx.frameData);
       for (const char* name : {"posW", "normW", "baseColor", "specRough", "moments", "state"})
         p->set(name, ctx.texture(name));

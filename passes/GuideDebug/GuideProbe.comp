@@ -45,7 +45,7 @@ vec4 densitiesAt(GuidingLobe lobes[GUIDING_LOBES], BrdfParams m, vec3 wo, vec3 w
 void main() {
   uvec2 cell = gl_GlobalInvocationID.xy;
   uint thread = cell.y * PROBE_GRID + cell.x;
-  ivec2 pixel = pc.probePixel;
+  ivec2 pixel = ivec2(pc.probeX, pc.probeY);
   ivec2 size = ivec2(frameData.frameInfo.xy);
   bool inside = all(greaterThanEqual(pixel, ivec2(0))) && all(lessThan(pixel, size));
   vec4 position = inside ? imageLoad(posW, pixel) : vec4(0.0);

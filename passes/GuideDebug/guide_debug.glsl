@@ -16,10 +16,10 @@ layout(binding = 4, rgba32f) uniform readonly GUIDING_IMAGE moments;
 layout(binding = 5, rgba32f) uniform readonly GUIDING_IMAGE state;
 layout(binding = 6, std430) readonly buffer Vpls { Vpl v[]; } vpls;
 
+// Named as GuideDebug's parameters, which fill them.
 layout(push_constant) uniform Constants {
-  ivec2 probePixel;  // the inspected pixel (GuideProbe.comp); outside the frame: none
-  float kMax;        // the epochs shown as full scale
-  float pad;
+  int probeX, probeY;  // the inspected pixel (GuideProbe.comp); outside the frame: none
+  float kMax;          // the epochs shown as full scale
 } pc;
 
 GuidingState guidingStateAt(ivec2 pixel, int lobe) {

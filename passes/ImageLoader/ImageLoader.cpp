@@ -72,10 +72,8 @@ class ImageLoader : public RenderPass {
     if (!pixels_) {
       throw Error(name() + ": no image file set (the host calls setImageLoaderFile)");
     }
-    struct {
-      uint32_t width, height;
-    } constants{ctx.width, ctx.height};
-    program_->setConstants(constants);
+    program_->setConstant("width", ctx.width);
+    program_->setConstant("height", ctx.height);
     program_->set("pixels", pixels_->buffer());
     program_->set("outputImage", ctx.texture("color"));
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);

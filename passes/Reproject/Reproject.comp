@@ -19,6 +19,7 @@ layout(binding = 7, rgba32f) uniform writeonly GUIDING_IMAGE momentsOut;
 layout(binding = 8, rgba32f) uniform writeonly GUIDING_IMAGE stateOut;
 layout(binding = 9, rgba16f) uniform readonly image2D specRough;
 
+// Named as Reproject's parameters, which fill them; historyValid is the pass's.
 layout(push_constant) uniform Constants {
   float depthThreshold;       // |plane distance| / view distance above which history is rejected
   float normalThreshold;      // cos of the largest normal change kept
@@ -27,7 +28,6 @@ layout(push_constant) uniform Constants {
   float viewThreshold;        // cos of the largest view change kept on glossy surfaces
   float glossyRoughness;      // surfaces below this roughness are view-dependent
   uint materialCut;           // 1: reject history of another material (normW.w, 0: unknown)
-  float pad0;
 } pc;
 
 void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {

@@ -61,21 +61,9 @@ class Reproject : public RenderPass {
   }
 
   void execute(ExecuteContext& ctx) override {
-    struct {
-      float depthThreshold, normalThreshold;
-      uint32_t transformStatistics, historyValid;
-      float viewThreshold, glossyRoughness;
-      uint32_t materialCut;
-      float pad;
-    } constants{params().getFloat("depthThreshold"),
-                params().getFloat("normalThreshold"),
-                params().getBool("transformStatistics") ? 1u : 0u,
-                ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW") ? 1u : 0u,
-                params().getFloat("viewThreshold"),
-                params().getFloat("glossyRoughness"),
-                params().getBool("materialCut") ? 1u : 0u,
-                0.0f};
-    program_->setConstants(constants);
+    program_->setConstants(params());
+    program_->setConstant("historyValid",
+                          ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW") ? 1 : 0);
     program_->set("frameData", *ctx.frameData);
     for (const char* name : {"mvec", "posW", "normW", "specRough", "prevPosW", "prevNormW",
                              "prevMoments", "prevState"}) {

@@ -4,11 +4,11 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(binding = 0, rgba32f) uniform writeonly image2D outputImage;
 
+// Named as TestPattern's parameters, which fill them; frame and seed come from the frame.
 layout(push_constant) uniform Constants {
-  uint pattern;  // 0 gradient, 1 noise, 2 checker
+  uint pattern;  // the schema's choice index: 0 gradient, 1 noise, 2 checker
   uint frame;
   uint seed;
-  uint pad;
   float amplitude;
   float intensity;
 } pc;

@@ -29,25 +29,14 @@ class TestPattern : public RenderPass {
   }
 
   void execute(ExecuteContext& ctx) override {
-    struct {
-      uint32_t pattern, frame, seed, pad;
-      float amplitude, intensity;
-    } constants{patternIndex(),
-                uint32_t(ctx.frame),
-                ctx.seed,
-                0,
-                params().getFloat("amplitude"),
-                params().getFloat("intensity")};
-    program_->setConstants(constants);
+    program_->setConstants(params());
+    program_->setConstant("frame", double(ctx.frame));
+    program_->setConstant("seed", double(ctx.seed));
     program_->set("outputImage", ctx.texture("color"));
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
   }
 
  private:
-  uint32_t patternIndex() const {
-    std::string p = params().getString("pattern");
-    return p == "gradient" ? 0 : p == "noise" ? 1 : 2;
-  }
   std::unique_ptr<ComputeProgram> program_;
 };
 
