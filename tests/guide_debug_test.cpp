@@ -56,7 +56,9 @@ TEST_F(GuideDebugPass, ViewsFollowTheTrainedState) {
     }
     ++trained;
     // Epochs: the ramp's end is yellow at k >= kMax; its blue channel falls as k rises.
-    if (k >= 10.0f) EXPECT_GT(epochs[4 * i], 0.9f) << i;
+    if (k >= 10.0f) {
+      EXPECT_GT(epochs[4 * i], 0.9f) << i;
+    }
   }
   EXPECT_GT(trained, int(kWidth * kHeight - background) / 2) << "the guide trained too few pixels";
   EXPECT_GT(background, 0) << "the Cornell box's open front shows the black sky";
