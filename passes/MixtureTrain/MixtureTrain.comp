@@ -27,15 +27,16 @@ layout(binding = 6, std430) readonly buffer Vpls { Vpl v[]; } vpls;
 layout(binding = 7, rgba32f) uniform writeonly GUIDING_IMAGE momentsOut;
 layout(binding = 8, rgba32f) uniform writeonly GUIDING_IMAGE stateOut;
 
+// Named as MixtureTrain's parameters, which fill them (ShaderProgram::setConstants).
 layout(push_constant) uniform Constants {
   float kMax;          // epochs after which alpha and N stop changing (10)
   uint fixedSamples;   // 0: the adaptive N; otherwise this many VPLs per pixel
-  uint window;         // 1: own VPL only; 5: the 5x5 window
+  uint neighbours;     // 1: the 5x5 window; 0: own VPL only
   uint allSamples;     // 1: train on guided samples too (the paper's rejected alternative)
   uint emIterations;   // E and M steps per frame on the batch (1: the paper)
   float glossyRoughness;  // below it the material's BRDF is peaked...
   float glossyMaxWeight;  // ...and pi stays below this
-  uint stepwise;          // 0: the paper's alpha = 0.7^k blend; 1: stepwise EM (guiding.glsl)
+  uint rule;              // the schema's choice: 0 the paper's alpha = 0.7^k blend, 1 stepwise EM
   float stepExponent;     // stepwise: eta_k = (k + 1)^-stepExponent
   float priorStrength;    // stepwise: MAP prior weight (0: none)
   float priorVariance;    // stepwise: the prior lobe's variance
@@ -113,7 +114,7 @@ void main() {
 
   float epochs = min(lobes[0].extra.z, pc.kMax);
   uint count = pc.fixedSamples > 0u ? pc.fixedSamples : guidingSampleCount(epochs, pc.kMax);
-  count = pc.window <= 1u ? 1u : min(count, GUIDING_MAX_SAMPLES);
+  count = pc.neighbours == 0u ? 1u : min(count, GUIDING_MAX_SAMPLES);
   // Own VPL first, then count - 1 distinct others of the window: a random start and a stride
   // coprime to 24 walk a permutation of the 24 neighbours.
   Rng rng = rngInit(uvec2(pixel), frameData.frameInfo.z ^ 0x9e3779b9u, frameData.frameInfo.w);
@@ -166,7 +167,7 @@ void main() {
     brdfPdfs[j] = brdfPdf(m, woLocal, wiLocal);
     sourcePdfs[j] = pdf;
   }
-  if (pc.stepwise != 0u) {
+  if (pc.rule == 1u) {  // stepwise
     GuidingTraining training;
     training.stepExponent = pc.stepExponent;
     training.priorStrength = pc.priorStrength;

@@ -67,22 +67,7 @@ class MixtureTrain : public RenderPass {
   }
 
   void execute(ExecuteContext& ctx) override {
-    struct {
-      float kMax;
-      uint32_t fixedSamples, window, allSamples, emIterations;
-      float glossyRoughness, glossyMaxWeight;
-      uint32_t stepwise;
-      StepwiseConstants training;
-    } constants{params().getFloat("kMax"),
-                uint32_t(params().getInt("fixedSamples")),
-                params().getBool("neighbours") ? 5u : 1u,
-                params().getBool("allSamples") ? 1u : 0u,
-                uint32_t(params().getInt("emIterations")),
-                params().getFloat("glossyRoughness"),
-                params().getFloat("glossyMaxWeight"),
-                params().getString("rule") == "stepwise" ? 1u : 0u,
-                stepwiseConstants(params())};
-    program_->setConstants(constants);
+    program_->setConstants(params());
     program_->set("frameData", *ctx.frameData);
     program_->set("posW", ctx.texture("posW"));
     program_->set("normW", ctx.texture("normW"));

@@ -27,8 +27,8 @@ void main() {
   }
   WorldGuideHeader h = cells.header;
   vec3 normal = unpackDirection(s.positionNormal.w);
-  uint bin = worldNormalBin(normal, pc.side);
-  vec3 local = transpose(worldCellFrame(bin, pc.side)) * unpackDirection(s.directionWeight.x);
+  uint bin = worldNormalBin(normal, pc.normalBins);
+  vec3 local = transpose(worldCellFrame(bin, pc.normalBins)) * unpackDirection(s.directionWeight.x);
   if (!(local.z > 0.0)) return;  // below the cell's hemisphere: its lobe cannot hold it
   uvec2 key = worldCellKey(s.positionNormal.xyz, bin, h);
 

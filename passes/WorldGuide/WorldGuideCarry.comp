@@ -22,11 +22,11 @@ WorldCell emptyCell() {
 void main() {
   uint i = gl_GlobalInvocationID.x;
   WorldGuideHeader prev = prevCells.header;
-  bool sameLayout = prev.info.x == pc.capacity && prev.info.y == pc.side &&
+  bool sameLayout = prev.info.x == pc.capacity && prev.info.y == pc.normalBins &&
                     prev.info.z == pc.probes && prev.geometry.x == pc.cellSize;
   if (i == 0u) {
     // Member by member: glslang emits an invalid store for a whole struct here.
-    cells.header.info = uvec4(pc.capacity, pc.side, pc.probes, pc.frame);
+    cells.header.info = uvec4(pc.capacity, pc.normalBins, pc.probes, pc.frame);
     cells.header.geometry = vec4(pc.cellSize, 1.0 / pc.cellSize, 0.0, 0.0);
     cells.header.stats = uvec4(0u);
     cells.header.reserved = uvec4(0u);

@@ -2,7 +2,6 @@
 // the passes that train with it: MixtureTrain per pixel, WorldGuide per cell.
 #pragma once
 
-#include <cstdint>
 #include <string>
 
 #include "guidegraph/params.h"
@@ -35,23 +34,6 @@ inline void addStepwiseTrainingParams(ParamSchema& s, const std::string& docPref
              docPrefix +
                  "restart the lobes when the batch's weighted log-likelihood ratio against the "
                  "BRDF falls below this fraction of log(1 - pi): the light moved (0: off)");
-}
-
-// The push-constant image of GuidingTraining (seven 4-byte fields, in its order).
-struct StepwiseConstants {
-  float stepExponent, priorStrength, priorVariance;
-  uint32_t fitVariance, varianceWeight;
-  float outlierClamp, lightingTest;
-};
-
-inline StepwiseConstants stepwiseConstants(const Params& p) {
-  return {p.getFloat("stepExponent"),
-          p.getFloat("priorStrength"),
-          p.getFloat("priorVariance"),
-          p.getBool("fitVariance") ? 1u : 0u,
-          p.getBool("varianceWeight") ? 1u : 0u,
-          p.getFloat("outlierClamp"),
-          p.getFloat("lightingTest")};
 }
 
 }  // namespace guidegraph
