@@ -139,8 +139,6 @@ class SVGF : public RenderPass {
     uint32_t w = ctx.width, h = ctx.height;
     uint32_t iterations = uint32_t(params().getInt("iterations"));
     uint32_t feedbackTap = std::min(uint32_t(params().getInt("feedbackTap")), iterations);
-    float phiColor = params().getFloat("phiColor"), phiNormal = params().getFloat("phiNormal"),
-          phiDepth = params().getFloat("phiDepth");
     std::string cur = std::to_string(parity_), prev = std::to_string(1 - parity_);
     Texture& surface = ctx.texture("surface" + cur);
     Texture& lengthCur = ctx.texture("historyLength" + cur);
@@ -160,12 +158,10 @@ class SVGF : public RenderPass {
     pack_->dispatch(ctx.cmd, w, h);
     writeStamp(ctx, stamp++);
 
-    struct {
-      float alphaColor, alphaMoments, maxHistory;
-      uint32_t historyValid;
-    } reprojectConstants{params().getFloat("alphaColor"), params().getFloat("alphaMoments"),
-                         kMaxHistory, historyValid_ ? 1u : 0u};
-    reproject_->setConstants(reprojectConstants);
+    // The shaders' push constants carry the parameters' names (alphaColor, phiColor, ...).
+    reproject_->setConstants(params());
+    reproject_->setConstant("maxHistory", kMaxHistory);
+    reproject_->setConstant("historyValid", historyValid_ ? 1 : 0);
     reproject_->set("diffuseIn", ctx.texture("diffuseIllumination"));
     reproject_->set("specularIn", ctx.texture("specularIllumination"));
     reproject_->set("mvec", ctx.texture("mvec"));
@@ -186,11 +182,9 @@ class SVGF : public RenderPass {
     reproject_->dispatch(ctx.cmd, w, h);
     writeStamp(ctx, stamp++);
 
-    struct {
-      float phiColor, phiNormal, phiDepth, minHistory;
-    } varianceConstants{phiColor, phiNormal, phiDepth, kMinTemporalHistory};
     ComputeProgram& variance = feedbackTap == 0 ? *varianceFeedback_ : *variance_;
-    variance.setConstants(varianceConstants);
+    variance.setConstants(params());
+    variance.setConstant("minHistory", kMinTemporalHistory);
     variance.set("diffuseIn", *ping[0]);
     variance.set("specularIn", *ping[1]);
     variance.set("moments", momentsCur);
@@ -206,11 +200,8 @@ class SVGF : public RenderPass {
     for (uint32_t i = 0; i < iterations; ++i) {
       bool feedback = i + 1 == feedbackTap;
       ComputeProgram& atrous = feedback ? *atrousFeedback_ : *atrous_;
-      struct {
-        float phiColor, phiNormal, phiDepth;
-        int32_t stepSize;
-      } atrousConstants{phiColor, phiNormal, phiDepth, int32_t(1u << i)};
-      atrous.setConstants(atrousConstants);
+      atrous.setConstants(params());
+      atrous.setConstant("stepSize", double(1u << i));
       atrous.set("diffuseIn", *ping[0]);
       atrous.set("specularIn", *ping[1]);
       atrous.set("surface", surface);
