@@ -60,7 +60,8 @@ def main(csv_path, out_prefix, metric="flip"):
                 ax.set_xlabel("frame")
                 ax.set_ylabel(f"{metric} (1 spp)")
                 ax.grid(True, alpha=0.3)
-                ax.legend(fontsize=7)
+                if ax.get_legend_handles_labels()[0]:  # a scene and camera with no curves: none
+                    ax.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(out_prefix + "-error-over-frames.png", dpi=110)
 
