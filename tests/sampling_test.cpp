@@ -222,6 +222,36 @@ static_assert(sizeof(SampleRecord) == 96);
 // the GLSL pdf at the centres of a 48 x 48 grid of sub-cells.
 constexpr uint32_t kCosThetaBins = 10, kPhiBins = 20, kSubdivision = 48;
 
+// The chart bin of (a, phi), a in [0, 1] and phi in [-pi, pi], on a binsA x binsPhi chart.
+uint32_t chartBin(float a, float phi, uint32_t binsA, uint32_t binsPhi) {
+  double u = std::clamp(double(a), 0.0, 1.0);
+  double v = std::clamp((double(phi) + kPi) / (2.0 * kPi), 0.0, 1.0);
+  uint32_t i = std::min(uint32_t(u * binsA), binsA - 1);
+  uint32_t j = std::min(uint32_t(v * binsPhi), binsPhi - 1);
+  return j * binsA + i;
+}
+
+// Expected counts of `samples` draws per chart bin, integrated from a density over the chart
+// kSubdivision times finer than the bins (row-major, phi along y); the last entry, what the
+// chart leaves out (rejected samples), takes the rest.
+std::vector<double> expectedChartCounts(const std::vector<float>& density, uint32_t binsA,
+                                        uint32_t binsPhi, uint32_t samples) {
+  const uint32_t gridX = binsA * kSubdivision, gridY = binsPhi * kSubdivision;
+  const uint32_t bins = binsA * binsPhi;
+  std::vector<double> expected(bins + 1, 0.0);
+  const double cellMass = double(samples) * (1.0 / gridX) * (2.0 * kPi / gridY);
+  for (uint32_t y = 0; y < gridY; ++y) {
+    for (uint32_t x = 0; x < gridX; ++x) {
+      expected[(y / kSubdivision) * binsA + x / kSubdivision] +=
+          double(density[size_t(y) * gridX + x]) * cellMass;
+    }
+  }
+  double charted = 0.0;
+  for (uint32_t i = 0; i < bins; ++i) charted += expected[i];
+  expected[bins] = std::max(0.0, double(samples) - charted);
+  return expected;
+}
+
 class DirectionHarness {
  public:
   DirectionHarness(Device& device, ShaderLibrary& shaders, const ShaderDefines& defines = {})
@@ -262,28 +292,15 @@ class DirectionHarness {
       }
       observed[r.chart.z != 0.0f ? binOf(r.chart.x, r.chart.y) : bins] += 1.0;
     }
-    const uint32_t gridX = kCosThetaBins * kSubdivision, gridY = kPhiBins * kSubdivision;
-    std::vector<float> density = densities(c, gridX, gridY);
-    const double cellMass = double(samples) * (1.0 / gridX) * (2.0 * kPi / gridY);
-    for (uint32_t y = 0; y < gridY; ++y) {
-      for (uint32_t x = 0; x < gridX; ++x) {
-        expected[(y / kSubdivision) * kCosThetaBins + x / kSubdivision] +=
-            double(density[size_t(y) * gridX + x]) * cellMass;
-      }
-    }
-    double charted = 0.0;
-    for (uint32_t i = 0; i < bins; ++i) charted += expected[i];
-    expected[bins] = std::max(0.0, double(samples) - charted);
+    std::vector<float> density =
+        densities(c, kCosThetaBins * kSubdivision, kPhiBins * kSubdivision);
+    expected = expectedChartCounts(density, kCosThetaBins, kPhiBins, samples);
     // A bin whose valid part is a sliver thinner than the integration grid integrates to 0.
     return chiSquareTest(observed, expected, ZeroCells::Pool);
   }
 
   static uint32_t binOf(float cosTheta, float phi) {
-    double u = std::clamp(double(cosTheta), 0.0, 1.0);
-    double v = std::clamp((double(phi) + kPi) / (2.0 * kPi), 0.0, 1.0);
-    uint32_t i = std::min(uint32_t(u * kCosThetaBins), kCosThetaBins - 1);
-    uint32_t j = std::min(uint32_t(v * kPhiBins), kPhiBins - 1);
-    return j * kCosThetaBins + i;
+    return chartBin(cosTheta, phi, kCosThetaBins, kPhiBins);
   }
 
  private:
@@ -934,26 +951,11 @@ class GlassHarness {
     density_.setConstants(c);
     dispatchAndWait(device_, density_, gridX, gridY);
     std::vector<float> density = out.read<float>(size_t(gridX) * gridY);
-    const double cellMass = double(samples) * (1.0 / gridX) * (2.0 * kPi / gridY);
-    for (uint32_t y = 0; y < gridY; ++y) {
-      for (uint32_t x = 0; x < gridX; ++x) {
-        expected[(y / kSubdivision) * kGlassUBins + x / kSubdivision] +=
-            double(density[size_t(y) * gridX + x]) * cellMass;
-      }
-    }
-    double charted = 0.0;
-    for (uint32_t i = 0; i < bins; ++i) charted += expected[i];
-    expected[bins] = std::max(0.0, double(samples) - charted);
+    expected = expectedChartCounts(density, kGlassUBins, kGlassPhiBins, samples);
     return chiSquareTest(observed, expected, ZeroCells::Pool);
   }
 
-  static uint32_t binOf(float u, float phi) {
-    double a = std::clamp(double(u), 0.0, 1.0);
-    double b = std::clamp((double(phi) + kPi) / (2.0 * kPi), 0.0, 1.0);
-    uint32_t i = std::min(uint32_t(a * kGlassUBins), kGlassUBins - 1);
-    uint32_t j = std::min(uint32_t(b * kGlassPhiBins), kGlassPhiBins - 1);
-    return j * kGlassUBins + i;
-  }
+  static uint32_t binOf(float u, float phi) { return chartBin(u, phi, kGlassUBins, kGlassPhiBins); }
 
  private:
   Device& device_;
