@@ -23,7 +23,6 @@
 
 namespace guidegraph::viewer {
 
-
 struct Viewer::Vulkan {
   VkInstance instance = VK_NULL_HANDLE;
   VkPhysicalDevice physical = VK_NULL_HANDLE;
@@ -491,17 +490,18 @@ void Viewer::loadGraph(const std::filesystem::path& file) {
   status_ = "loaded " + file.filename().string();
 }
 
-std::vector<std::string> Viewer::displayableOutputs() {
+std::vector<std::string> displayableOutputsOf(Graph& graph) {
   std::vector<std::string> out;
-  for (const std::string& o : graph_->outputs()) {
-    try {
-      Texture& t = graph_->texture(o);
-      if (isFloatFormat(t.format) && !isDepthFormat(t.format)) out.push_back(o);
-    } catch (const Error&) {
-      // a buffer output
-    }
+  for (const std::string& o : graph.outputs()) {
+    if (graph.isBuffer(o)) continue;
+    const Texture& t = graph.texture(o);
+    if (isFloatFormat(t.format) && !isDepthFormat(t.format)) out.push_back(o);
   }
   return out;
+}
+
+std::vector<std::string> Viewer::displayableOutputs() {
+  return displayableOutputsOf(*graph_);
 }
 
 void Viewer::selectOutput(const std::string& passDotPort) {

@@ -46,6 +46,9 @@ struct ViewerOptions {
 
 enum class CameraMode { Fly, Orbit, Path };
 
+// A graph's marked outputs the viewer can show: float and unorm textures, not depth.
+std::vector<std::string> displayableOutputsOf(Graph& graph);
+
 class Viewer {
  public:
   static constexpr float kMinRenderScale = 0.25f;

@@ -77,8 +77,7 @@ void Viewer::drawUi() {
         ImGui::EndCombo();
       }
       if (ImGui::BeginCombo("right output", splitDisplayed_.c_str())) {
-        for (const std::string& o : split_->outputs()) {
-          if (split_->isBuffer(o)) continue;
+        for (const std::string& o : displayableOutputsOf(*split_)) {
           if (ImGui::Selectable(o.c_str(), o == splitDisplayed_))
             defer([this, o] { selectSplitOutput(o); });
         }

@@ -34,12 +34,7 @@ void Viewer::setRenderScale(float scale) {
 void Viewer::setSplit(const std::filesystem::path& graph) {
   split_ = makeGraph(graph);
   splitFile_ = graph;
-  std::vector<std::string> shown;
-  for (const std::string& o : split_->outputs()) {
-    if (!split_->isBuffer(o) && isFloatFormat(split_->texture(o).format) &&
-        !isDepthFormat(split_->texture(o).format))
-      shown.push_back(o);
-  }
+  std::vector<std::string> shown = displayableOutputsOf(*split_);
   if (shown.empty()) {
     split_.reset();
     splitFile_.clear();
@@ -63,10 +58,9 @@ void Viewer::setSplitPosition(float position) {
 
 void Viewer::selectSplitOutput(const std::string& passDotPort) {
   if (!split_) throw Error("no split view");
-  if (split_->isBuffer(passDotPort)) throw Error("cannot display buffer '" + passDotPort + "'");
-  std::vector<std::string> outputs = split_->outputs();
-  if (std::find(outputs.begin(), outputs.end(), passDotPort) == outputs.end())
-    throw Error("the split graph marks no output '" + passDotPort + "'");
+  std::vector<std::string> shown = displayableOutputsOf(*split_);
+  if (std::find(shown.begin(), shown.end(), passDotPort) == shown.end())
+    throw Error("cannot display '" + passDotPort + "' of the split graph");
   splitDisplayed_ = passDotPort;
 }
 
