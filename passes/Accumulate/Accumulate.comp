@@ -5,13 +5,13 @@
 #endif
 
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(binding = 0, INPUT_FORMAT) uniform readonly image2D inputImage;
-layout(binding = 1, rgba32f) uniform writeonly image2D outputImage;
+layout(binding = 0, INPUT_FORMAT) uniform readonly image2D input_;
+layout(binding = 1, rgba32f) uniform writeonly image2D output_;
 #if PRECISION == 1
-layout(binding = 2, std430) buffer Sums { dvec4 values[]; } sums;
+layout(binding = 2, std430) buffer Sums { dvec4 values[]; } sum;
 #else
-layout(binding = 2, rgba32f) uniform image2D sumImage;
-layout(binding = 3, rgba32f) uniform image2D compensationImage;
+layout(binding = 2, rgba32f) uniform image2D sum;
+layout(binding = 3, rgba32f) uniform image2D compensation;
 #endif
 
 layout(push_constant) uniform Constants {
@@ -23,35 +23,35 @@ layout(push_constant) uniform Constants {
 
 void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-  if (any(greaterThanEqual(p, imageSize(outputImage)))) return;
-  vec4 value = imageLoad(inputImage, p);
+  if (any(greaterThanEqual(p, imageSize(output_)))) return;
+  vec4 value = imageLoad(input_, p);
   if (pc.enabled == 0u) {
-    imageStore(outputImage, p, value);
+    imageStore(output_, p, value);
     return;
   }
   bool first = pc.count <= 1u;
 #if PRECISION == 1
   uint index = uint(p.y) * pc.width + uint(p.x);
-  dvec4 sum = first ? dvec4(0.0) : sums.values[index];
-  if (pc.add != 0u) sum += dvec4(value);
-  sums.values[index] = sum;
-  imageStore(outputImage, p, vec4(sum / double(max(pc.count, 1u))));
+  dvec4 total = first ? dvec4(0.0) : sum.values[index];
+  if (pc.add != 0u) total += dvec4(value);
+  sum.values[index] = total;
+  imageStore(output_, p, vec4(total / double(max(pc.count, 1u))));
 #else
-  precise vec4 sum = first ? vec4(0.0) : imageLoad(sumImage, p);
-  precise vec4 c = first ? vec4(0.0) : imageLoad(compensationImage, p);
+  precise vec4 total = first ? vec4(0.0) : imageLoad(sum, p);
+  precise vec4 c = first ? vec4(0.0) : imageLoad(compensation, p);
   if (pc.add != 0u) {
 #if PRECISION == 0
     // Kahan summation; `precise` keeps the compiler from simplifying c away.
     precise vec4 y = value - c;
-    precise vec4 t = sum + y;
-    c = (t - sum) - y;
-    sum = t;
+    precise vec4 t = total + y;
+    c = (t - total) - y;
+    total = t;
 #else
-    sum += value;
+    total += value;
 #endif
   }
-  imageStore(sumImage, p, sum);
-  imageStore(compensationImage, p, c);
-  imageStore(outputImage, p, sum / float(max(pc.count, 1u)));
+  imageStore(sum, p, total);
+  imageStore(compensation, p, c);
+  imageStore(output_, p, total / float(max(pc.count, 1u)));
 #endif
 }

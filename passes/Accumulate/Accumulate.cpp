@@ -61,14 +61,7 @@ class Accumulate : public RenderPass {
     program_->setConstant("count", count_);
     program_->setConstant("add", add ? 1 : 0);
     program_->setConstant("width", ctx.width);
-    program_->set("inputImage", ctx.texture("input"));
-    program_->set("outputImage", ctx.texture("output"));
-    if (params().getString("precision") == "double") {
-      program_->set("sums", ctx.buffer("sum"));
-    } else {
-      program_->set("sumImage", ctx.texture("sum"));
-      program_->set("compensationImage", ctx.texture("compensation"));
-    }
+    ctx.bind(*program_);
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
     if (!enabled) count_ = 0;
   }

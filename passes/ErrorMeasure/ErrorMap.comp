@@ -11,9 +11,13 @@ layout(binding = 1, rgba8) uniform writeonly image2D errorMap;
 layout(push_constant) uniform Constants {
   uint width;
   uint height;
-  uint component;  // 0 squared error, 1 relative squared error, 2 LDR-FLIP, 3 HDR-FLIP
-  float scale;     // applied before clamping to [0, 1]; 1 for FLIP
+  uint metric;          // index in ErrorMeasure's choices: flip, hdrflip, relmse, mse
+  float errorMapScale;  // applied to mse and relmse before clamping to [0, 1]
 } pc;
+
+// Each metric's slot in a pixel's four metrics (squared error, relative squared error,
+// LDR-FLIP, HDR-FLIP), by the metric's index among ErrorMeasure's choices.
+const uint kMetricSlot[4] = uint[](2u, 3u, 1u, 0u);
 
 // v in [0, 1] to the nearest of the 256 entries, as the reference rounds.
 uint magmaIndex(float v) { return uint(clamp(v, 0.0, 1.0) * 255.0 + 0.5); }
@@ -21,8 +25,9 @@ uint magmaIndex(float v) { return uint(clamp(v, 0.0, 1.0) * 255.0 + 0.5); }
 void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (p.x >= int(pc.width) || p.y >= int(pc.height)) return;
-  float v = metrics.pixels[4u * (uint(p.y) * pc.width + uint(p.x)) + pc.component];
+  uint slot = kMetricSlot[pc.metric];
+  float v = metrics.pixels[4u * (uint(p.y) * pc.width + uint(p.x)) + slot];
   // Squared errors are -1 where an input is not finite: show those as maximal.
-  v = v < 0.0 ? 1.0 : v * pc.scale;
+  v = v < 0.0 ? 1.0 : slot < 2u ? v * pc.errorMapScale : v;
   imageStore(errorMap, p, vec4(magma.colors[magmaIndex(v)].rgb, 1.0));
 }

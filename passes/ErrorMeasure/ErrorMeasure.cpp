@@ -171,94 +171,50 @@ class ErrorMeasure : public RenderPass {
       throw Error(name() + ": startExposure (" + std::to_string(start) +
                   ") must not exceed stopExposure (" + std::to_string(stop) + ")");
     }
-    Texture& reference = ctx.texture("reference");
-    Texture& test = ctx.texture("test");
-    Buffer& metrics = ctx.buffer("metrics");
-    Buffer& scratch = ctx.buffer("scratch");
     uint32_t w = ctx.width, h = ctx.height;
+    // Every stage reads its ports and parameters by name; width and height bound the grid.
+    for (ComputeProgram* p : stages()) {
+      p->setConstants(params());
+      ctx.bind(*p);
+      for (const char* side : {"width", "height"})
+        if (p->hasConstant(side)) p->setConstant(side, side[0] == 'w' ? w : h);
+    }
+    select_->setConstant("toneMapKnee", flipToneMapKnee());
+    vertical_->setConstant("cmax", flipMaxColorDistance());
+    for (ComputeProgram* p : {horizontal_.get(), vertical_.get()})
+      p->set("weights", weights_->buffer());
+    map_->set("magma", magma_->buffer());
 
-    struct {
-      uint32_t width, height;
-    } size{w, h};
-    clear_->setConstants(size);
-    clear_->set("metrics", metrics);
-    clear_->set("scratch", scratch);
     clear_->dispatch(ctx.cmd, 4 * 256);
-
-    struct {
-      uint32_t width, height;
-      float relMseEpsilon;
-    } pixelConstants{w, h, params().getFloat("relMseEpsilon")};
-    pixel_->setConstants(pixelConstants);
-    pixel_->set("referenceImage", reference);
-    pixel_->set("testImage", test);
-    pixel_->set("metrics", metrics);
-    pixel_->set("scratch", scratch);
     pixel_->dispatch(ctx.cmd, w, h);
-
-    struct {
-      uint32_t digit, automatic, maxExposures, pad;
-      float startExposure, stopExposure, toneMapKnee;
-    } selectConstants{
-        0,    automatic ? 1u : 0u, uint32_t(params().getInt("maxExposures")), 0, start,
-        stop, flipToneMapKnee()};
-    select_->set("metrics", metrics);
-    select_->set("scratch", scratch);
-    histogram_->set("referenceImage", reference);
-    histogram_->set("scratch", scratch);
     for (uint32_t digit = 0; digit < 4; ++digit) {
       if (digit > 0) {
-        struct {
-          uint32_t width, height, digit;
-        } histogramConstants{w, h, digit};
-        histogram_->setConstants(histogramConstants);
+        histogram_->setConstant("digit", digit);
         histogram_->dispatch(ctx.cmd, w, h);
       }
-      selectConstants.digit = digit;
-      select_->setConstants(selectConstants);
+      select_->setConstant("digit", digit);
       select_->dispatch(ctx.cmd, 1);
     }
 
-    for (ComputeProgram* p : {horizontal_.get(), vertical_.get()}) {
-      p->set("referenceImage", reference);
-      p->set("testImage", test);
-      p->set("metrics", metrics);
-      p->set("weights", weights_->buffer());
-    }
-    horizontal_->set("filtered", ctx.buffer("filtered"));
-    vertical_->set("filtered", ctx.buffer("filtered"));
     // Pass 0 is LDR-FLIP, then one per HDR exposure slot.
     uint32_t evaluations = 1 + uint32_t(params().getInt("maxExposures"));
     for (uint32_t i = 0; i < evaluations; ++i) {
-      struct {
-        uint32_t width, height, hdr, exposure;
-        float cmax;
-      } flipConstants{w, h, i > 0 ? 1u : 0u, i > 0 ? i - 1 : 0, flipMaxColorDistance()};
-      horizontal_->setConstantBytes(&flipConstants, 16);  // all but cmax
-      horizontal_->dispatch(ctx.cmd, w, (h + kFlipRows - 1) / kFlipRows);
-      vertical_->setConstants(flipConstants);
-      vertical_->dispatch(ctx.cmd, w, (h + kFlipRows - 1) / kFlipRows);
+      for (ComputeProgram* p : {horizontal_.get(), vertical_.get()}) {
+        p->setConstant("hdr", i > 0 ? 1 : 0);
+        p->setConstant("exposure", i > 0 ? i - 1 : 0);
+        p->dispatch(ctx.cmd, w, (h + kFlipRows - 1) / kFlipRows);
+      }
     }
 
-    std::string metric = params().getString("metric");
-    struct {
-      uint32_t width, height, component;
-      float scale;
-    } mapConstants{
-        w, h,
-        metric == "mse"      ? 0u
-        : metric == "relmse" ? 1u
-        : metric == "flip"   ? 2u
-                             : 3u,
-        metric == "mse" || metric == "relmse" ? params().getFloat("errorMapScale") : 1.0f};
-    map_->setConstants(mapConstants);
-    map_->set("metrics", metrics);
-    map_->set("magma", magma_->buffer());
-    map_->set("errorMap", ctx.texture("errorMap"));
     map_->dispatch(ctx.cmd, w, h);
   }
 
  private:
+  std::vector<ComputeProgram*> stages() const {
+    return {clear_.get(),      pixel_.get(),    histogram_.get(), select_.get(),
+            horizontal_.get(), vertical_.get(), map_.get()};
+  }
+
   std::unique_ptr<HostBuffer> weights_, magma_;
   std::unique_ptr<ComputeProgram> clear_, pixel_, histogram_, select_, horizontal_, vertical_, map_;
 };

@@ -4,7 +4,7 @@
 #include "error_measure.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;
-layout(binding = 2, REFERENCE_FORMAT) uniform readonly image2D referenceImage;
+layout(binding = 2, REFERENCE_FORMAT) uniform readonly image2D reference;
 SCRATCH_BUFFER(, 1);
 
 layout(push_constant) uniform Constants {
@@ -22,7 +22,7 @@ void main() {
 
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (p.x < int(pc.width) && p.y < int(pc.height)) {
-    uint key = floatToOrderedKey(referenceLuminance(imageLoad(referenceImage, p).rgb));
+    uint key = floatToOrderedKey(referenceLuminance(imageLoad(reference, p).rgb));
     uint shift = 24u - 8u * pc.digit;
     if ((key >> (shift + 8u)) == scratch.prefix) atomicAdd(bins[(key >> shift) & 255u], 1u);
   }

@@ -4,8 +4,8 @@
 #include "error_measure.glsl"
 
 layout(local_size_x = 16, local_size_y = 16) in;
-layout(binding = 2, REFERENCE_FORMAT) uniform readonly image2D referenceImage;
-layout(binding = 3, TEST_FORMAT) uniform readonly image2D testImage;
+layout(binding = 2, REFERENCE_FORMAT) uniform readonly image2D reference;
+layout(binding = 3, TEST_FORMAT) uniform readonly image2D test;
 METRICS_BUFFER(, 0);
 SCRATCH_BUFFER(, 1);
 
@@ -29,8 +29,8 @@ void main() {
 
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   if (p.x < int(pc.width) && p.y < int(pc.height)) {
-    vec3 r = imageLoad(referenceImage, p).rgb;
-    vec3 t = imageLoad(testImage, p).rgb;
+    vec3 r = imageLoad(reference, p).rgb;
+    vec3 t = imageLoad(test, p).rgb;
     uint index = uint(p.y) * pc.width + uint(p.x);
     float se = -1.0, relSe = -1.0;  // -1 marks a non-finite pixel for the host and the map
     if (allFinite(r) && allFinite(t)) {

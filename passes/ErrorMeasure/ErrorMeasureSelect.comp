@@ -9,9 +9,8 @@ SCRATCH_BUFFER(, 1);
 
 layout(push_constant) uniform Constants {
   uint digit;
-  uint automatic;     // 1: range from the reference; 0: start/stop below
-  uint maxExposures;  // cap on the exposure count
-  uint pad;
+  uint hdrExposureRange;  // 0 (auto): range from the reference; 1 (manual): start/stop below
+  uint maxExposures;      // cap on the exposure count
   float startExposure;
   float stopExposure;
   float toneMapKnee;  // x with aces(x) = 0.85: the exposed value that lands near white
@@ -28,7 +27,7 @@ void setExposures() {
     yMedian = orderedKeyToFloat(scratch.minPositiveKey);
   }
   float start = pc.startExposure, stop = pc.stopExposure;
-  if (pc.automatic != 0u) {
+  if (pc.hdrExposureRange == 0u) {
     // An all-black reference has no range at all: evaluate at exposure 0 only.
     start = yMax > 0.0 ? log2(pc.toneMapKnee / yMax) : 0.0;
     stop = yMedian > 0.0 ? log2(pc.toneMapKnee / yMedian) : start;

@@ -10,8 +10,8 @@
 #define RADIUS (SPATIAL_RADIUS > FEATURE_RADIUS ? SPATIAL_RADIUS : FEATURE_RADIUS)
 
 layout(local_size_x = TILE) in;
-layout(binding = 2, REFERENCE_FORMAT) uniform readonly image2D referenceImage;
-layout(binding = 3, TEST_FORMAT) uniform readonly image2D testImage;
+layout(binding = 2, REFERENCE_FORMAT) uniform readonly image2D reference;
+layout(binding = 3, TEST_FORMAT) uniform readonly image2D test;
 METRICS_BUFFER(readonly, 0);
 // Spatial weights (Y, Cx, Cz1, Cz2) for 2 SPATIAL_RADIUS + 1 taps, then feature weights
 // (Gaussian, first derivative, second derivative, 0) for 2 FEATURE_RADIUS + 1 taps.
@@ -47,8 +47,8 @@ void main() {
     barrier();  // the previous row's taps are read
     for (int i = int(gl_LocalInvocationID.x); i < TILE + 2 * RADIUS; i += TILE) {
       ivec2 q = ivec2(clamp(x0 + i, 0, int(pc.width) - 1), y);  // clamp to edge, as the reference
-      vec3 r = finiteOrZero(imageLoad(referenceImage, q).rgb);
-      vec3 t = finiteOrZero(imageLoad(testImage, q).rgb);
+      vec3 r = finiteOrZero(imageLoad(reference, q).rgb);
+      vec3 t = finiteOrZero(imageLoad(test, q).rgb);
       referenceRow[i] = linearRgbToYCxCz(flipLdrColor(r, pc.hdr != 0u, scale));
       testRow[i] = linearRgbToYCxCz(flipLdrColor(t, pc.hdr != 0u, scale));
     }

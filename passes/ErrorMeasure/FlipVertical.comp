@@ -5,8 +5,8 @@
 #include "error_measure.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(binding = 2, REFERENCE_FORMAT) uniform readonly image2D referenceImage;
-layout(binding = 3, TEST_FORMAT) uniform readonly image2D testImage;
+layout(binding = 2, REFERENCE_FORMAT) uniform readonly image2D reference;
+layout(binding = 3, TEST_FORMAT) uniform readonly image2D test;
 METRICS_BUFFER(, 0);
 layout(binding = 1, std430) readonly buffer Weights { vec4 values[]; } weights;
 FILTERED_BUFFER(readonly, 4);
@@ -48,7 +48,7 @@ float flipError(ivec2 p) {
   float error = flipCombine(flipColorError(filteredYcc(spatialR), filteredYcc(spatialT), pc.cmax),
                             flipFeatureError(responseR, responseT));
   // A pixel with a NaN or infinite channel in either image is maximally wrong.
-  if (!allFinite(imageLoad(referenceImage, p).rgb) || !allFinite(imageLoad(testImage, p).rgb)) {
+  if (!allFinite(imageLoad(reference, p).rgb) || !allFinite(imageLoad(test, p).rgb)) {
     error = 1.0;
   }
   return error;

@@ -67,18 +67,15 @@ class GBuffer : public RenderPass {
   }
 
   void execute(ExecuteContext& ctx) override {
-    struct {
-      float jitterX, jitterY;
-    } constants{0.0f, 0.0f};
+    double jitterX = 0.0, jitterY = 0.0;
     if (params().getBool("jitter")) {
       // Offsets in [-0.5, 0.5) pixels, converted to NDC units.
       uint32_t i = uint32_t(ctx.frame % 64) + 1;
-      constants.jitterX = (halton(i, 2) - 0.5f) * 2.0f / float(ctx.width);
-      constants.jitterY = (halton(i, 3) - 0.5f) * 2.0f / float(ctx.height);
+      jitterX = (halton(i, 2) - 0.5) * 2.0 / double(ctx.width);
+      jitterY = (halton(i, 3) - 0.5) * 2.0 / double(ctx.height);
     }
-    program_->setConstants(constants);
-    ctx.scene->bind(*program_);
-    program_->set("frameData", *ctx.frameData);
+    program_->setConstant("jitter", {jitterX, jitterY});
+    ctx.bind(*program_);
     std::vector<Texture*> colors;
     for (const Channel& c : kChannels) colors.push_back(&ctx.texture(c.name));
     const float clear[4] = {0.0f, 0.0f, 0.0f, 0.0f};

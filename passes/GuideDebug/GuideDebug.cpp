@@ -60,18 +60,9 @@ class GuideDebug : public RenderPass {
   void execute(ExecuteContext& ctx) override {
     for (ComputeProgram* p : {views_.get(), probe_.get()}) {
       p->setConstants(params());
-      p->set("frameData", *ctx.frameData);
-      for (const char* name : {"posW", "normW", "baseColor", "specRough", "moments", "state"})
-        p->set(name, ctx.texture(name));
-      p->set("vpls", ctx.buffer("vpl"));
+      ctx.bind(*p);
     }
-    views_->set("weightOut", ctx.texture("weight"));
-    views_->set("epochsOut", ctx.texture("epochs"));
-    views_->set("meanDirectionOut", ctx.texture("meanDirection"));
-    views_->set("spreadOut", ctx.texture("spread"));
-    views_->set("vplRadianceOut", ctx.texture("vplRadiance"));
     views_->dispatch(ctx.cmd, ctx.width, ctx.height);
-    probe_->set("probe", ctx.buffer("probe"));
     probe_->dispatch(ctx.cmd, GuideProbe::kGrid, GuideProbe::kGrid);
   }
 

@@ -82,28 +82,28 @@ void main() {
   if (thread < 25u) {
     // The window's VPL at this offset, re-targeted to this pixel as MixtureTrain does.
     ivec2 q = clamp(pixel + ivec2(int(thread % 5u) - 2, int(thread / 5u) - 2), ivec2(0), size - 1);
-    Vpl vpl = vpls.v[uint(q.y) * uint(size.x) + uint(q.x)];
-    uint flags = floatBitsToUint(vpl.radianceFlags.w);
-    vec4 a = vec4(-1.0, -1.0, luminance(vpl.radianceFlags.rgb), uintBitsToFloat(flags));
+    Vpl record = vpl.v[uint(q.y) * uint(size.x) + uint(q.x)];
+    uint flags = floatBitsToUint(record.radianceFlags.w);
+    vec4 a = vec4(-1.0, -1.0, luminance(record.radianceFlags.rgb), uintBitsToFloat(flags));
     vec4 b = vec4(0.0), c = vec4(0.0);
     if ((flags & VPL_VALID) != 0u) {
       vec3 direction;
-      float pdf = vpl.positionPdf.w;
+      float pdf = record.positionPdf.w;
       bool usable = true;
       if ((flags & VPL_ESCAPED) != 0u) {
-        direction = vpl.positionPdf.xyz;
+        direction = record.positionPdf.xyz;
       } else {
-        vec3 toHit = vpl.positionPdf.xyz - x;
+        vec3 toHit = record.positionPdf.xyz - x;
         usable = dot(toHit, toHit) > 0.0;
         direction = usable ? normalize(toHit) : n;
         if (q != pixel)
-          pdf = retargetedPdf(pdf, imageLoad(posW, q).xyz, x, vpl.positionPdf.xyz,
-                              vpl.normalPdf.xyz);
+          pdf = retargetedPdf(pdf, imageLoad(posW, q).xyz, x, record.positionPdf.xyz,
+                              record.normalPdf.xyz);
       }
       vec3 wi = transpose(frame) * direction;
       if (usable && wi.z > 0.0) {
         a.xy = hemisphereToSquareEqualArea(wi);
-        float target = luminance(vpl.radianceFlags.rgb * brdfEvalCos(m, wo, wi));
+        float target = luminance(record.radianceFlags.rgb * brdfEvalCos(m, wo, wi));
         b = vec4(pdf > 0.0 ? target / pdf : 0.0, pdf, brdfPdf(m, wo, wi), 0.0);
         c = vec4(wi, 0.0);
       }

@@ -14,7 +14,7 @@ layout(binding = 2, rgba16f) uniform readonly image2D baseColor;
 layout(binding = 3, rgba16f) uniform readonly image2D specRough;
 layout(binding = 4, rgba32f) uniform readonly GUIDING_IMAGE moments;
 layout(binding = 5, rgba32f) uniform readonly GUIDING_IMAGE state;
-layout(binding = 6, std430) readonly buffer Vpls { Vpl v[]; } vpls;
+layout(binding = 6, std430) readonly buffer Vpls { Vpl v[]; } vpl;
 
 // Named as GuideDebug's parameters, which fill them.
 layout(push_constant) uniform Constants {

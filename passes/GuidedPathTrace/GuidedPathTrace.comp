@@ -25,16 +25,16 @@ layout(local_size_x = 8, local_size_y = 8) in;
 layout(binding = 0, rgba32f) uniform readonly image2D posW;
 layout(binding = 1, rgba32f) uniform readonly image2D normW;
 layout(binding = 2, rgba32f) uniform readonly image2D faceNormalW;
-layout(binding = 3, rgba16f) uniform readonly image2D baseColorMetallic;
+layout(binding = 3, rgba16f) uniform readonly image2D baseColor;
 layout(binding = 4, rgba16f) uniform readonly image2D specRough;
 layout(binding = 5, rgba16f) uniform readonly image2D emissive;
-layout(binding = 6, rgba32f) uniform writeonly image2D colorOut;
-layout(binding = 7, rgba32f) uniform writeonly image2D diffuseIlluminationOut;
-layout(binding = 8, rgba32f) uniform writeonly image2D specularIlluminationOut;
-layout(binding = 9, rgba16f) uniform writeonly image2D diffuseAlbedoOut;
-layout(binding = 10, rgba16f) uniform writeonly image2D specularAlbedoOut;
+layout(binding = 6, rgba32f) uniform writeonly image2D color;
+layout(binding = 7, rgba32f) uniform writeonly image2D diffuseIllumination;
+layout(binding = 8, rgba32f) uniform writeonly image2D specularIllumination;
+layout(binding = 9, rgba16f) uniform writeonly image2D diffuseAlbedo;
+layout(binding = 10, rgba16f) uniform writeonly image2D specularAlbedo;
 
-layout(binding = 11, std430) writeonly buffer Vpls { Vpl v[]; } vpls;
+layout(binding = 11, std430) writeonly buffer Vpls { Vpl v[]; } vpl;
 #ifdef GUIDED_FIRST_BOUNCE
 // Γ, reprojected into this frame (nearest texel: the pixel's own).
 layout(binding = 12, rgba32f) uniform readonly GUIDING_IMAGE mixtureMoments;
@@ -50,7 +50,7 @@ layout(binding = 13, rgba32f) uniform readonly GUIDING_IMAGE mixtureState;
 //       sampled), the next-event sample's point (u, v);
 //   [2] the next-event sample's unweighted value (brdf cos Le / pdf), its light pdf (-1: a delta
 //       light), the BRDF's pdf in its direction, 0.
-layout(binding = 14, std430) writeonly buffer Probes { vec4 p[]; } probes;
+layout(binding = 14, std430) writeonly buffer Probes { vec4 p[]; } probe;
 bool probeRecording = false;  // set around the first hit's next-event estimation
 vec4 probeLight = vec4(0.0, 0.0, 0.5, 0.5);
 float probeLightBrdfPdf = 0.0;
@@ -70,14 +70,14 @@ layout(binding = 16, std430) writeonly buffer WorldSamples { WorldSample s[]; } 
 layout(push_constant) uniform Constants {
   uint maxBounces;      // surface interactions after the first hit
   uint rouletteDepth;   // bounces before Russian roulette may end a path
-  float clampRadiance;  // 0: off
+  float clamp;  // 0: off
   float guidingMinRoughness;  // below it the first bounce samples the BRDF only
   uint vplMisWeighted;  // 1: the VPL's Li counts emission found by the first bounce MIS-weighted
 } pc;
 
-BrdfParams brdfOf(vec3 baseColor, float metallic, float specular, float roughness) {
+BrdfParams brdfOf(vec3 baseRgb, float metallic, float specular, float roughness) {
   BrdfParams m;
-  m.baseColor = baseColor;
+  m.baseColor = baseRgb;
   m.metallic = metallic;
   m.roughness = roughness;
   m.specular = specular;
@@ -241,9 +241,9 @@ WorldSample completedWorldSample(PendingWorldSample p, vec3 li) {
 
 vec3 clampContribution(vec3 c) {
   if (!isFiniteVec(c)) return vec3(0.0);
-  if (pc.clampRadiance > 0.0) {
+  if (pc.clamp > 0.0) {
     float m = max(c.r, max(c.g, c.b));
-    if (m > pc.clampRadiance) c *= pc.clampRadiance / m;
+    if (m > pc.clamp) c *= pc.clamp / m;
   }
   return c;
 }
@@ -255,10 +255,10 @@ void main() {
   uint pixelIndex = uint(pixel.y) * size.x + uint(pixel.x);
   Rng rng = rngInit(uvec2(pixel), frameData.frameInfo.z, frameData.frameInfo.w);
 
-  Vpl vpl;
-  vpl.positionPdf = vec4(0.0);
-  vpl.radianceFlags = vec4(0.0);
-  vpl.normalPdf = vec4(0.0);
+  Vpl firstVpl;
+  firstVpl.positionPdf = vec4(0.0);
+  firstVpl.radianceFlags = vec4(0.0);
+  firstVpl.normalPdf = vec4(0.0);
 #ifdef WORLD_GUIDING
   // Vertices whose sample is still travelling; the rest of the pixel's slots stay empty.
   PendingWorldSample pending[WORLD_SAMPLES_PER_PIXEL];
@@ -271,16 +271,16 @@ void main() {
   if (position.w == 0.0) {
     // Background: what the camera sees of the sky.
     vec3 sky = clampContribution(escapedRadiance(cameraRayDirection(vec2(pixel) + 0.5)));
-    imageStore(colorOut, pixel, vec4(sky, 1.0));
-    imageStore(diffuseIlluminationOut, pixel, vec4(sky, 1.0));
-    imageStore(specularIlluminationOut, pixel, vec4(0.0, 0.0, 0.0, 1.0));
-    imageStore(diffuseAlbedoOut, pixel, vec4(1.0));
-    imageStore(specularAlbedoOut, pixel, vec4(0.0));
-    vpls.v[pixelIndex] = vpl;
+    imageStore(color, pixel, vec4(sky, 1.0));
+    imageStore(diffuseIllumination, pixel, vec4(sky, 1.0));
+    imageStore(specularIllumination, pixel, vec4(0.0, 0.0, 0.0, 1.0));
+    imageStore(diffuseAlbedo, pixel, vec4(1.0));
+    imageStore(specularAlbedo, pixel, vec4(0.0));
+    vpl.v[pixelIndex] = firstVpl;
 #ifdef UNIFORM_FIRST_BOUNCE
-    probes.p[3u * pixelIndex] = vec4(0.0, 0.0, -1.0, 0.0);
-    probes.p[3u * pixelIndex + 1u] = vec4(0.0);
-    probes.p[3u * pixelIndex + 2u] = vec4(0.0);
+    probe.p[3u * pixelIndex] = vec4(0.0, 0.0, -1.0, 0.0);
+    probe.p[3u * pixelIndex + 1u] = vec4(0.0);
+    probe.p[3u * pixelIndex + 2u] = vec4(0.0);
 #endif
     return;
   }
@@ -290,7 +290,7 @@ void main() {
   s.position = position.xyz;
   s.shadingNormal = normalize(imageLoad(normW, pixel).xyz);
   s.geometricNormal = normalize(imageLoad(faceNormalW, pixel).xyz);
-  vec4 bm = imageLoad(baseColorMetallic, pixel);
+  vec4 bm = imageLoad(baseColor, pixel);
   vec4 sr = imageLoad(specRough, pixel);
   BrdfParams m = brdfOf(bm.rgb, bm.a, sr.x, sr.y);
   BsdfParams firstBsdf = bsdfOf(m, sr.z, sr.w);
@@ -299,14 +299,14 @@ void main() {
   vec3 viewDir = normalize(s.position - frameData.cameraPosition.xyz);
 
   // Albedos used to demodulate the illumination (SVGF remodulates with the same values).
-  vec3 diffuseAlbedo = m.baseColor * (1.0 - m.metallic);
-  vec3 specularAlbedo = mix(vec3(0.04 * m.specular), m.baseColor, m.metallic);
+  vec3 firstDiffuseAlbedo = m.baseColor * (1.0 - m.metallic);
+  vec3 firstSpecularAlbedo = mix(vec3(0.04 * m.specular), m.baseColor, m.metallic);
   // Glass passes its tint through: transmitted light is demodulated by it, and the diffuse
   // lobe keeps (1 - metallic) (1 - transmission) of the base colour (common/bsdf.glsl).
-  specularAlbedo = mix(specularAlbedo, m.baseColor, bsdfGlassWeight(firstBsdf));
-  diffuseAlbedo *= 1.0 - clamp(firstBsdf.transmission, 0.0, 1.0);
-  diffuseAlbedo = max(diffuseAlbedo, vec3(1e-3));
-  specularAlbedo = max(specularAlbedo, vec3(1e-3));
+  firstSpecularAlbedo = mix(firstSpecularAlbedo, m.baseColor, bsdfGlassWeight(firstBsdf));
+  firstDiffuseAlbedo *= 1.0 - clamp(firstBsdf.transmission, 0.0, 1.0);
+  firstDiffuseAlbedo = max(firstDiffuseAlbedo, vec3(1e-3));
+  firstSpecularAlbedo = max(firstSpecularAlbedo, vec3(1e-3));
 
   vec3 diffuseLight = vec3(0.0), specularLight = vec3(0.0);
   vec3 t, b;
@@ -404,8 +404,8 @@ void main() {
           vec3(0.0), firstDiffuseWeight + firstSpecularWeight);
     }
 #endif
-    vpl.positionPdf.w = strategy.kind != STRATEGY_BRDF ? brdfPdf(m, woLocal, wiLocal) : pdf;
-    vpl.normalPdf.w = pdf;
+    firstVpl.positionPdf.w = strategy.kind != STRATEGY_BRDF ? brdfPdf(m, woLocal, wiLocal) : pdf;
+    firstVpl.normalPdf.w = pdf;
     uint flags = firstTransmits ? 0u : VPL_VALID | (brdfSampled ? VPL_BRDF_SAMPLED : 0u);
     for (uint bounce = 0u; bounce < pc.maxBounces; ++bounce) {
       Hit hit;
@@ -417,7 +417,7 @@ void main() {
         arriving = escapedRadiance(direction);
         misWeight = powerHeuristic(previousPdf, escapedLightPdf(direction));
         if (bounce == 0u) {
-          vpl.positionPdf.xyz = direction;
+          firstVpl.positionPdf.xyz = direction;
           flags |= VPL_ESCAPED;
         }
       } else {
@@ -434,8 +434,8 @@ void main() {
         }
 #endif
         if (bounce == 0u) {
-          vpl.positionPdf.xyz = hs.position;
-          vpl.normalPdf.xyz = hs.geometricNormal;
+          firstVpl.positionPdf.xyz = hs.position;
+          firstVpl.normalPdf.xyz = hs.geometricNormal;
         }
       }
       vec3 toPixel = clampContribution(beta * arriving * misWeight);
@@ -505,7 +505,7 @@ void main() {
       if (!isFiniteVec(beta)) break;
       origin = offsetOrigin(hs.position, hs.geometricNormal, direction);
     }
-    vpl.radianceFlags = vec4(isFiniteVec(li) ? li : vec3(0.0), uintBitsToFloat(flags));
+    firstVpl.radianceFlags = vec4(isFiniteVec(li) ? li : vec3(0.0), uintBitsToFloat(flags));
 #ifdef WORLD_GUIDING
     for (uint i = 0u; i < pendingCount; ++i) {
       worldSamples.s[WORLD_SAMPLES_PER_PIXEL * pixelIndex + i] =
@@ -520,21 +520,19 @@ void main() {
     vec3 rest = alive && isFiniteVec(li - probeFirstTerm) ? li - probeFirstTerm : vec3(0.0);
     vec3 emission = alive && isFiniteVec(probeEmission) ? probeEmission : vec3(0.0);
     float light = isFiniteFloat(probeLight.x) ? max(probeLight.x, 0.0) : 0.0;
-    probes.p[3u * pixelIndex] = vec4(hemisphereToSquareEqualArea(wiLocal),
+    probe.p[3u * pixelIndex] = vec4(hemisphereToSquareEqualArea(wiLocal),
                                      max(luminance(rest * fr), 0.0), brdfPdf(m, woLocal, wiLocal));
-    probes.p[3u * pixelIndex + 1u] =
+    probe.p[3u * pixelIndex + 1u] =
         vec4(max(luminance(emission * fr), 0.0), probeEmissionPdf, probeLight.zw);
-    probes.p[3u * pixelIndex + 2u] = vec4(light, probeLight.y, probeLightBrdfPdf, 0.0);
+    probe.p[3u * pixelIndex + 2u] = vec4(light, probeLight.y, probeLightBrdfPdf, 0.0);
   }
 #endif
 
-  vec3 diffuseIllumination = diffuseLight / diffuseAlbedo;
-  vec3 specularIllumination = specularLight / specularAlbedo;
-  vec3 color = firstEmission + diffuseLight + specularLight;
-  imageStore(colorOut, pixel, vec4(isFiniteVec(color) ? color : vec3(0.0), 1.0));
-  imageStore(diffuseIlluminationOut, pixel, vec4(diffuseIllumination, 1.0));
-  imageStore(specularIlluminationOut, pixel, vec4(specularIllumination, 1.0));
-  imageStore(diffuseAlbedoOut, pixel, vec4(diffuseAlbedo, 1.0));
-  imageStore(specularAlbedoOut, pixel, vec4(specularAlbedo, 1.0));
-  vpls.v[pixelIndex] = vpl;
+  vec3 radiance = firstEmission + diffuseLight + specularLight;
+  imageStore(color, pixel, vec4(isFiniteVec(radiance) ? radiance : vec3(0.0), 1.0));
+  imageStore(diffuseIllumination, pixel, vec4(diffuseLight / firstDiffuseAlbedo, 1.0));
+  imageStore(specularIllumination, pixel, vec4(specularLight / firstSpecularAlbedo, 1.0));
+  imageStore(diffuseAlbedo, pixel, vec4(firstDiffuseAlbedo, 1.0));
+  imageStore(specularAlbedo, pixel, vec4(firstSpecularAlbedo, 1.0));
+  vpl.v[pixelIndex] = firstVpl;
 }

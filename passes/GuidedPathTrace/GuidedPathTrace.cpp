@@ -106,38 +106,8 @@ class GuidedPathTrace : public RenderPass {
   }
 
   void execute(ExecuteContext& ctx) override {
-    struct {
-      uint32_t maxBounces, rouletteDepth;
-      float clampRadiance;
-      float guidingMinRoughness;
-      uint32_t vplMisWeighted;
-    } constants{uint32_t(params().getInt("maxBounces")), uint32_t(params().getInt("rouletteDepth")),
-                params().getFloat("clamp"), params().getFloat("guidingMinRoughness"),
-                params().getBool("vplMisWeighted") ? 1u : 0u};
-    program_->setConstants(constants);
-    ctx.scene->bind(*program_);
-    program_->set("frameData", *ctx.frameData);
-    program_->set("posW", ctx.texture("posW"));
-    program_->set("normW", ctx.texture("normW"));
-    program_->set("faceNormalW", ctx.texture("faceNormalW"));
-    program_->set("baseColorMetallic", ctx.texture("baseColor"));
-    program_->set("specRough", ctx.texture("specRough"));
-    program_->set("emissive", ctx.texture("emissive"));
-    program_->set("colorOut", ctx.texture("color"));
-    program_->set("diffuseIlluminationOut", ctx.texture("diffuseIllumination"));
-    program_->set("specularIlluminationOut", ctx.texture("specularIllumination"));
-    program_->set("diffuseAlbedoOut", ctx.texture("diffuseAlbedo"));
-    program_->set("specularAlbedoOut", ctx.texture("specularAlbedo"));
-    program_->set("vpls", ctx.buffer("vpl"));
-    if (ctx.has("probe")) program_->set("probes", ctx.buffer("probe"));
-    if (params().getBool("worldGuiding")) {
-      program_->set("worldCells", ctx.buffer("worldCells"));
-      program_->set("worldSamples", ctx.buffer("worldSamples"));
-    }
-    if (params().getBool("guiding")) {
-      program_->set("mixtureMoments", ctx.texture("mixtureMoments"));
-      program_->set("mixtureState", ctx.texture("mixtureState"));
-    }
+    program_->setConstants(params());
+    ctx.bind(*program_);
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
   }
 

@@ -75,7 +75,7 @@ class ImageLoader : public RenderPass {
     program_->setConstant("width", ctx.width);
     program_->setConstant("height", ctx.height);
     program_->set("pixels", pixels_->buffer());
-    program_->set("outputImage", ctx.texture("color"));
+    ctx.bind(*program_);
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
   }
 

@@ -19,13 +19,13 @@ layout(local_size_x = TILE, local_size_y = TILE) in;
 
 layout(binding = 0, rgba32f) uniform readonly image2D posW;
 layout(binding = 1, rgba32f) uniform readonly image2D normW;
-layout(binding = 2, rgba16f) uniform readonly image2D baseColorMetallic;
+layout(binding = 2, rgba16f) uniform readonly image2D baseColor;
 layout(binding = 3, rgba16f) uniform readonly image2D specRough;
-layout(binding = 4, rgba32f) uniform readonly GUIDING_IMAGE momentsIn;
-layout(binding = 5, rgba32f) uniform readonly GUIDING_IMAGE stateIn;
-layout(binding = 6, std430) readonly buffer Vpls { Vpl v[]; } vpls;
-layout(binding = 7, rgba32f) uniform writeonly GUIDING_IMAGE momentsOut;
-layout(binding = 8, rgba32f) uniform writeonly GUIDING_IMAGE stateOut;
+layout(binding = 4, rgba32f) uniform readonly GUIDING_IMAGE moments;
+layout(binding = 5, rgba32f) uniform readonly GUIDING_IMAGE state;
+layout(binding = 6, std430) readonly buffer Vpls { Vpl v[]; } vpl;
+layout(binding = 7, rgba32f) uniform writeonly GUIDING_IMAGE mixtureMoments;
+layout(binding = 8, rgba32f) uniform writeonly GUIDING_IMAGE mixtureState;
 
 // Named as MixtureTrain's parameters, which fill them (ShaderProgram::setConstants).
 layout(push_constant) uniform Constants {
@@ -59,18 +59,18 @@ void preload(ivec2 tileOrigin, ivec2 size) {
       sharedRadiance[i] = vec4(0.0);
       continue;
     }
-    Vpl vpl = vpls.v[uint(p.y) * uint(size.x) + uint(p.x)];
-    sharedHit[i] = vpl.positionPdf;
-    sharedRadiance[i] = vpl.radianceFlags;
-    sharedNormal[i] = vpl.normalPdf;
+    Vpl record = vpl.v[uint(p.y) * uint(size.x) + uint(p.x)];
+    sharedHit[i] = record.positionPdf;
+    sharedRadiance[i] = record.radianceFlags;
+    sharedNormal[i] = record.normalPdf;
     sharedSource[i] = imageLoad(posW, p).xyz;
   }
 }
 
 void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
   for (int j = 0; j < GUIDING_LOBES; ++j) {
-    imageStore(momentsOut, GUIDING_TEXEL(pixel, j), lobes[j].moments);
-    imageStore(stateOut, GUIDING_TEXEL(pixel, j), lobes[j].extra);
+    imageStore(mixtureMoments, GUIDING_TEXEL(pixel, j), lobes[j].moments);
+    imageStore(mixtureState, GUIDING_TEXEL(pixel, j), lobes[j].extra);
   }
 }
 
@@ -85,15 +85,15 @@ void main() {
   GuidingState lobes[GUIDING_LOBES];
   bool finite = true;
   for (int j = 0; j < GUIDING_LOBES; ++j) {
-    lobes[j] = GuidingState(imageLoad(momentsIn, GUIDING_TEXEL(pixel, j)),
-                            imageLoad(stateIn, GUIDING_TEXEL(pixel, j)));
+    lobes[j] = GuidingState(imageLoad(moments, GUIDING_TEXEL(pixel, j)),
+                            imageLoad(state, GUIDING_TEXEL(pixel, j)));
     finite = finite && guidingStateFinite(lobes[j]);
   }
   vec4 position = imageLoad(posW, pixel);
   vec4 sr = imageLoad(specRough, pixel);
   // Glass is never guided (GuidedPathTrace.comp): its lobes stay at the initial state, so a
   // pixel that stops seeing glass starts from scratch rather than from a meaningless fit.
-  bool transmits = sr.z * (1.0 - imageLoad(baseColorMetallic, pixel).a) > 0.0;
+  bool transmits = sr.z * (1.0 - imageLoad(baseColor, pixel).a) > 0.0;
   if (position.w == 0.0 || !finite || transmits) {
     for (int j = 0; j < GUIDING_LOBES; ++j) lobes[j] = guidingInitialState();
     store(pixel, lobes);
@@ -105,7 +105,7 @@ void main() {
   mat3 frame = hemisphereFrame(n);
   vec3 woLocal = transpose(frame) * normalize(frameData.cameraPosition.xyz - x);
   woLocal = normalize(vec3(woLocal.xy, max(woLocal.z, 1e-4)));
-  vec4 bm = imageLoad(baseColorMetallic, pixel);
+  vec4 bm = imageLoad(baseColor, pixel);
   BrdfParams m;
   m.baseColor = bm.rgb;
   m.metallic = bm.a;

@@ -68,16 +68,7 @@ class MixtureTrain : public RenderPass {
 
   void execute(ExecuteContext& ctx) override {
     program_->setConstants(params());
-    program_->set("frameData", *ctx.frameData);
-    program_->set("posW", ctx.texture("posW"));
-    program_->set("normW", ctx.texture("normW"));
-    program_->set("baseColorMetallic", ctx.texture("baseColor"));
-    program_->set("specRough", ctx.texture("specRough"));
-    program_->set("momentsIn", ctx.texture("moments"));
-    program_->set("stateIn", ctx.texture("state"));
-    program_->set("vpls", ctx.buffer("vpl"));
-    program_->set("momentsOut", ctx.texture("mixtureMoments"));
-    program_->set("stateOut", ctx.texture("mixtureState"));
+    ctx.bind(*program_);
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
   }
 

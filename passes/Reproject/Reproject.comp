@@ -15,8 +15,8 @@ layout(binding = 3, rgba32f) uniform readonly image2D prevPosW;
 layout(binding = 4, rgba32f) uniform readonly image2D prevNormW;
 layout(binding = 5, rgba32f) uniform readonly GUIDING_IMAGE prevMoments;
 layout(binding = 6, rgba32f) uniform readonly GUIDING_IMAGE prevState;
-layout(binding = 7, rgba32f) uniform writeonly GUIDING_IMAGE momentsOut;
-layout(binding = 8, rgba32f) uniform writeonly GUIDING_IMAGE stateOut;
+layout(binding = 7, rgba32f) uniform writeonly GUIDING_IMAGE moments;
+layout(binding = 8, rgba32f) uniform writeonly GUIDING_IMAGE state;
 layout(binding = 9, rgba16f) uniform readonly image2D specRough;
 
 // Named as Reproject's parameters, which fill them; historyValid is the pass's.
@@ -32,8 +32,8 @@ layout(push_constant) uniform Constants {
 
 void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
   for (int j = 0; j < GUIDING_LOBES; ++j) {
-    imageStore(momentsOut, GUIDING_TEXEL(pixel, j), lobes[j].moments);
-    imageStore(stateOut, GUIDING_TEXEL(pixel, j), lobes[j].extra);
+    imageStore(moments, GUIDING_TEXEL(pixel, j), lobes[j].moments);
+    imageStore(state, GUIDING_TEXEL(pixel, j), lobes[j].extra);
   }
 }
 
@@ -59,11 +59,11 @@ void main() {
   ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
   ivec2 size = ivec2(frameData.frameInfo.xy);
   if (any(greaterThanEqual(pixel, size))) return;
-  GuidingState state[GUIDING_LOBES];
-  for (int j = 0; j < GUIDING_LOBES; ++j) state[j] = guidingInitialState();
+  GuidingState lobes[GUIDING_LOBES];
+  for (int j = 0; j < GUIDING_LOBES; ++j) lobes[j] = guidingInitialState();
   vec4 position = imageLoad(posW, pixel);
   if (pc.historyValid == 0u || position.w == 0.0) {
-    store(pixel, state);
+    store(pixel, lobes);
     return;
   }
   vec4 normalId = imageLoad(normW, pixel);
@@ -76,7 +76,7 @@ void main() {
     vec3 view = normalize(frameData.cameraPosition.xyz - position.xyz);
     vec3 previousView = normalize(frameData.previousCameraPosition.xyz - position.xyz);
     if (!(dot(view, previousView) >= pc.viewThreshold)) {
-      store(pixel, state);
+      store(pixel, lobes);
       return;
     }
   }
@@ -84,7 +84,7 @@ void main() {
   vec2 previous = (vec2(pixel) + 0.5) / vec2(size) + imageLoad(mvec, pixel).xy;
   vec2 texelPosition = previous * vec2(size) - 0.5;
   if (!isFiniteFloat(texelPosition.x) || !isFiniteFloat(texelPosition.y)) {
-    store(pixel, state);
+    store(pixel, lobes);
     return;
   }
   // The four texels around it, nearest first; the first that passes the tests is taken whole.
@@ -128,8 +128,8 @@ void main() {
         old[j].extra = vec4(old[j].extra.x, GUIDING_MIN_WEIGHT / float(GUIDING_LOBES), extra.zw);
       }
     }
-    if (keptLobes > 0u) state = old;
+    if (keptLobes > 0u) lobes = old;
     break;
   }
-  store(pixel, state);
+  store(pixel, lobes);
 }

@@ -64,13 +64,7 @@ class Reproject : public RenderPass {
     program_->setConstants(params());
     program_->setConstant("historyValid",
                           ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW") ? 1 : 0);
-    program_->set("frameData", *ctx.frameData);
-    for (const char* name : {"mvec", "posW", "normW", "specRough", "prevPosW", "prevNormW",
-                             "prevMoments", "prevState"}) {
-      program_->set(name, ctx.texture(name));
-    }
-    program_->set("momentsOut", ctx.texture("moments"));
-    program_->set("stateOut", ctx.texture("state"));
+    ctx.bind(*program_);
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
   }
 

@@ -106,9 +106,9 @@ class SVGF : public RenderPass {
       return std::make_unique<ComputeProgram>(ctx.device, ctx.shaders, std::string("SVGF/") + file,
                                               d);
     };
-    hasPosW_ = ctx.inputFormat("posW") != Format::Unknown;
+    bool hasPosW = ctx.inputFormat("posW") != Format::Unknown;
     pack_ = program("SvgfPack.comp", nullptr);
-    reproject_ = program("SvgfReproject.comp", hasPosW_ ? "HAS_POSW" : nullptr);
+    reproject_ = program("SvgfReproject.comp", hasPosW ? "HAS_POSW" : nullptr);
     variance_ = program("SvgfVariance.comp", nullptr);
     varianceFeedback_ = program("SvgfVariance.comp", "FEEDBACK");
     atrous_ = program("SvgfAtrous.comp", nullptr);
@@ -152,38 +152,31 @@ class SVGF : public RenderPass {
       writeStamp(ctx, stamp++);
     }
 
-    pack_->set("linearZ", ctx.texture("linearZ"));
-    pack_->set("normW", ctx.texture("normW"));
+    for (ComputeProgram* p :
+         {pack_.get(), reproject_.get(), variance_.get(), varianceFeedback_.get(), atrous_.get(),
+          atrousFeedback_.get(), modulate_.get()}) {
+      p->setConstants(params());
+      ctx.bind(*p);  // the pass's own ports; the stages' intermediates are set below
+    }
     pack_->set("packedOut", surface);
     pack_->dispatch(ctx.cmd, w, h);
     writeStamp(ctx, stamp++);
 
     // The shaders' push constants carry the parameters' names (alphaColor, phiColor, ...).
-    reproject_->setConstants(params());
     reproject_->setConstant("maxHistory", kMaxHistory);
     reproject_->setConstant("historyValid", historyValid_ ? 1 : 0);
-    reproject_->set("diffuseIn", ctx.texture("diffuseIllumination"));
-    reproject_->set("specularIn", ctx.texture("specularIllumination"));
-    reproject_->set("mvec", ctx.texture("mvec"));
     reproject_->set("surfaceCur", surface);
     reproject_->set("surfacePrev", ctx.texture("surface" + prev));
-    reproject_->set("historyDiffuse", ctx.texture("historyDiffuse"));
-    reproject_->set("historySpecular", ctx.texture("historySpecular"));
     reproject_->set("momentsPrev", ctx.texture("moments" + prev));
     reproject_->set("lengthPrev", ctx.texture("historyLength" + prev));
     reproject_->set("diffuseOut", *ping[0]);
     reproject_->set("specularOut", *ping[1]);
     reproject_->set("momentsOut", momentsCur);
     reproject_->set("lengthOut", lengthCur);
-    if (hasPosW_) {
-      reproject_->set("posW", ctx.texture("posW"));
-      reproject_->set("frameData", *ctx.frameData);
-    }
     reproject_->dispatch(ctx.cmd, w, h);
     writeStamp(ctx, stamp++);
 
     ComputeProgram& variance = feedbackTap == 0 ? *varianceFeedback_ : *variance_;
-    variance.setConstants(params());
     variance.setConstant("minHistory", kMinTemporalHistory);
     variance.set("diffuseIn", *ping[0]);
     variance.set("specularIn", *ping[1]);
@@ -192,7 +185,6 @@ class SVGF : public RenderPass {
     variance.set("surface", surface);
     variance.set("diffuseOut", *pong[0]);
     variance.set("specularOut", *pong[1]);
-    if (feedbackTap == 0) setHistory(ctx, variance);
     variance.dispatch(ctx.cmd, w, h);
     writeStamp(ctx, stamp++);
     std::swap(ping, pong);  // ping: the latest result
@@ -200,14 +192,12 @@ class SVGF : public RenderPass {
     for (uint32_t i = 0; i < iterations; ++i) {
       bool feedback = i + 1 == feedbackTap;
       ComputeProgram& atrous = feedback ? *atrousFeedback_ : *atrous_;
-      atrous.setConstants(params());
       atrous.setConstant("stepSize", double(1u << i));
       atrous.set("diffuseIn", *ping[0]);
       atrous.set("specularIn", *ping[1]);
       atrous.set("surface", surface);
       atrous.set("diffuseOut", *pong[0]);
       atrous.set("specularOut", *pong[1]);
-      if (feedback) setHistory(ctx, atrous);
       atrous.dispatch(ctx.cmd, w, h);
       writeStamp(ctx, stamp++);
       std::swap(ping, pong);
@@ -215,12 +205,7 @@ class SVGF : public RenderPass {
 
     modulate_->set("diffuseIn", *ping[0]);
     modulate_->set("specularIn", *ping[1]);
-    modulate_->set("diffuseAlbedo", ctx.texture("diffuseAlbedo"));
-    modulate_->set("specularAlbedo", ctx.texture("specularAlbedo"));
-    modulate_->set("emissive", ctx.texture("emissive"));
     modulate_->set("historyLength", lengthCur);
-    modulate_->set("colorOut", ctx.texture("color"));
-    modulate_->set("varianceOut", ctx.texture("variance"));
     modulate_->dispatch(ctx.cmd, w, h);
     writeStamp(ctx, stamp++);
 
@@ -244,11 +229,6 @@ class SVGF : public RenderPass {
   }
 
  private:
-  void setHistory(ExecuteContext& ctx, ComputeProgram& program) {
-    program.set("historyDiffuse", ctx.texture("historyDiffuse"));
-    program.set("historySpecular", ctx.texture("historySpecular"));
-  }
-
   void writeStamp(ExecuteContext& ctx, uint32_t index) {
     if (!queries_) return;
     vkCmdWriteTimestamp2(ctx.cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, queries_, index);
@@ -260,7 +240,6 @@ class SVGF : public RenderPass {
   }
 
   Device* device_ = nullptr;
-  bool hasPosW_ = false;
   bool historyValid_ = false;
   bool stampsWritten_ = false;
   uint32_t parity_ = 0;

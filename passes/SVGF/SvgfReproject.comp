@@ -12,8 +12,8 @@
 #endif
 
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(binding = 0, rgba32f) uniform readonly image2D diffuseIn;
-layout(binding = 1, rgba32f) uniform readonly image2D specularIn;
+layout(binding = 0, rgba32f) uniform readonly image2D diffuseIllumination;
+layout(binding = 1, rgba32f) uniform readonly image2D specularIllumination;
 layout(binding = 2, rg32f) uniform readonly image2D mvec;
 layout(binding = 3, rgba32f) uniform readonly image2D surfaceCur;
 layout(binding = 4, rgba32f) uniform readonly image2D surfacePrev;
@@ -75,8 +75,8 @@ void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
   size = imageSize(diffuseOut);
   if (any(greaterThanEqual(p, size))) return;
-  vec3 d = imageLoad(diffuseIn, p).rgb;
-  vec3 s = imageLoad(specularIn, p).rgb;
+  vec3 d = imageLoad(diffuseIllumination, p).rgb;
+  vec3 s = imageLoad(specularIllumination, p).rgb;
   bool finiteInput = isFiniteVec(d) && isFiniteVec(s);
   if (!finiteInput) {
     d = vec3(0.0);

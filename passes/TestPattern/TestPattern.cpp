@@ -32,7 +32,7 @@ class TestPattern : public RenderPass {
     program_->setConstants(params());
     program_->setConstant("frame", double(ctx.frame));
     program_->setConstant("seed", double(ctx.seed));
-    program_->set("outputImage", ctx.texture("color"));
+    ctx.bind(*program_);
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
   }
 

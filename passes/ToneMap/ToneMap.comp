@@ -3,8 +3,8 @@
 #include "tonemap.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
-layout(binding = 0, INPUT_FORMAT) uniform readonly image2D inputImage;
-layout(binding = 1, rgba8) uniform writeonly image2D outputImage;
+layout(binding = 0, INPUT_FORMAT) uniform readonly image2D input_;
+layout(binding = 1, rgba8) uniform writeonly image2D output_;
 
 // Named as ToneMap's parameters, which fill them (ShaderProgram::setConstants).
 layout(push_constant) uniform Constants {
@@ -16,8 +16,8 @@ layout(push_constant) uniform Constants {
 
 void main() {
   ivec2 p = ivec2(gl_GlobalInvocationID.xy);
-  if (any(greaterThanEqual(p, imageSize(outputImage)))) return;
-  vec3 hdr = imageLoad(inputImage, p).rgb * exp2(pc.exposure);
+  if (any(greaterThanEqual(p, imageSize(output_)))) return;
+  vec3 hdr = imageLoad(input_, p).rgb * exp2(pc.exposure);
   // NaN or negative input must not turn into garbage on screen.
   hdr = max(mix(hdr, vec3(0.0), isnan(hdr)), vec3(0.0));
   vec3 ldr;
@@ -26,5 +26,5 @@ void main() {
   else if (pc.operator == 2u) ldr = tonemapAces(hdr);
   else ldr = clamp(tonemapHable(hdr, pc.whitePoint), 0.0, 1.0);
   if (pc.srgb != 0u) ldr = linearToSrgb(ldr);
-  imageStore(outputImage, p, vec4(ldr, 1.0));
+  imageStore(output_, p, vec4(ldr, 1.0));
 }

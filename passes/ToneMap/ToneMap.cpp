@@ -34,8 +34,7 @@ class ToneMap : public RenderPass {
 
   void execute(ExecuteContext& ctx) override {
     program_->setConstants(params());
-    program_->set("inputImage", ctx.texture("input"));
-    program_->set("outputImage", ctx.texture("output"));
+    ctx.bind(*program_);
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
   }
 

@@ -65,22 +65,15 @@ class WorldGuide : public RenderPass {
   void execute(ExecuteContext& ctx) override {
     const uint32_t capacity = uint32_t(params().getInt("capacity"));
     const uint32_t samples = uint32_t(kWorldSamplesPerPixel * ctx.width * ctx.height);
-    Buffer& cells = ctx.buffer("cells");
     for (ComputeProgram* p : {carry_.get(), bin_.get(), train_.get()}) {
       p->setConstants(params());
       p->setConstant("cellSize", cellSize_);
       p->setConstant("frame", double(ctx.frame + 1));
       p->setConstant("samples", samples);
+      ctx.bind(*p);
     }
-    carry_->set("prevCells", ctx.buffer("prevCells"));
-    carry_->set("cells", cells);
     carry_->dispatch(ctx.cmd, capacity);
-    bin_->set("samples", ctx.buffer("samples"));
-    bin_->set("cells", cells);
-    bin_->set("batches", ctx.buffer("batches"));
     bin_->dispatch(ctx.cmd, samples);
-    train_->set("cells", cells);
-    train_->set("batches", ctx.buffer("batches"));
     train_->dispatch(ctx.cmd, capacity);
   }
 

@@ -1,6 +1,9 @@
 #include "guidegraph/pass.h"
 
+#include <set>
+
 #include "guidegraph/error.h"
+#include "guidegraph/gpu_scene.h"
 
 namespace guidegraph {
 
@@ -69,6 +72,24 @@ Buffer& ExecuteContext::buffer(const std::string& port) const {
   const Binding* b = findBinding(port);
   if (!b || !b->buffer) throw Error("port '" + port + "' has no buffer bound");
   return *b->buffer;
+}
+
+std::string shaderVariableOf(const std::string& port) {
+  // The words GLSL reserves that make plausible port names.
+  static const std::set<std::string> kReserved = {"input",  "output", "filter",  "sample",
+                                                  "common", "active", "resource"};
+  return kReserved.count(port) ? port + "_" : port;
+}
+
+void ExecuteContext::bind(ShaderProgram& program) const {
+  for (const Binding& b : bindings_) {
+    std::string variable = shaderVariableOf(b.port);
+    if (!program.has(variable)) continue;
+    if (b.texture) program.set(variable, *b.texture);
+    if (b.buffer) program.set(variable, *b.buffer);
+  }
+  if (frameData && program.has("frameData")) program.set("frameData", *frameData);
+  if (scene) scene->bind(program);
 }
 
 bool ExecuteContext::historyValid(const std::string& port) const {

@@ -280,28 +280,40 @@ void ShaderProgram::setConstantBytes(const void* data, uint32_t size) {
 }
 
 void ShaderProgram::setConstant(const std::string& member, double value) {
+  setConstant(member, {value});
+}
+
+bool ShaderProgram::hasConstant(const std::string& member) const {
+  return std::any_of(reflection_.pushConstants.begin(), reflection_.pushConstants.end(),
+                     [&](const PushConstantMember& m) { return m.name == member; });
+}
+
+void ShaderProgram::setConstant(const std::string& member,
+                                std::initializer_list<double> components) {
   auto it = std::find_if(reflection_.pushConstants.begin(), reflection_.pushConstants.end(),
                          [&](const PushConstantMember& m) { return m.name == member; });
   if (it == reflection_.pushConstants.end())
     throw Error(name_ + ": no push constant named '" + member + "'");
+  if (components.size() != it->components)
+    throw Error(name_ + ": push constant '" + member + "' has " + std::to_string(it->components) +
+                " components; " + std::to_string(components.size()) + " given");
   uint8_t* at = constants_.data() + it->offset;
-  switch (it->kind) {
-    case PushConstantMember::Kind::Float: {
+  for (double value : components) {
+    if (it->kind == PushConstantMember::Kind::Float) {
       float f = float(value);
       std::memcpy(at, &f, 4);
-      return;
-    }
-    case PushConstantMember::Kind::Int:
-    case PushConstantMember::Kind::Uint: {
+    } else {
       bool isUint = it->kind == PushConstantMember::Kind::Uint;
-      if (value != std::floor(value) || (isUint && value < 0.0) || std::abs(value) > 2147483647.0)
+      double lowest = isUint ? 0.0 : -2147483648.0;
+      double highest = isUint ? 4294967295.0 : 2147483647.0;
+      if (value != std::floor(value) || value < lowest || value > highest)
         throw Error(name_ + ": push constant '" + member + "' is " +
                     (isUint ? "a uint" : "an int") + "; " + std::to_string(value) +
                     " does not fit it");
-      int32_t i = int32_t(value);
-      std::memcpy(at, &i, 4);
-      return;
+      uint32_t bits = isUint ? uint32_t(value) : uint32_t(int32_t(value));
+      std::memcpy(at, &bits, 4);
     }
+    at += 4;
   }
 }
 

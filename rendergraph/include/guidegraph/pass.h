@@ -146,6 +146,13 @@ class ExecuteContext {
   Texture& texture(const std::string& port) const;
   Buffer& buffer(const std::string& port) const;
   bool has(const std::string& port) const;
+  // Binds by name what `program` declares: each port of this pass (its shader variable
+  // carries the port's name, with a trailing underscore where GLSL reserves the name:
+  // input_, output_; see shaderVariableOf), "frameData", and the scene's buffers and textures.
+  // Ports the program does not declare, and optional inputs left unconnected, are skipped; a
+  // descriptor nothing here names is left for program.set (and is an error at dispatch if never
+  // set).
+  void bind(ShaderProgram& program) const;
   // False on the first frame after compile/reset for inputs fed by a history edge: the
   // texture is cleared and the pass must start over.
   bool historyValid(const std::string& port) const;
@@ -169,6 +176,10 @@ class ExecuteContext {
   bool reset_ = false;
   const Binding* findBinding(const std::string& port) const;
 };
+
+// The GLSL variable a port binds to: the port's name, or the name followed by "_" where GLSL
+// reserves it ("input" binds to input_).
+std::string shaderVariableOf(const std::string& port);
 
 class RenderPass {
  public:

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <initializer_list>
 #include <map>
 #include <memory>
 #include <string>
@@ -118,6 +119,9 @@ class ShaderProgram {
   // One member by name; throws naming the shader when it has no such member, or when the
   // value does not fit it (a negative value for a uint, a fraction for an integer).
   void setConstant(const std::string& member, double value);
+  // A vector member (vec2, uvec3, ...): one value per component.
+  void setConstant(const std::string& member, std::initializer_list<double> components);
+  bool hasConstant(const std::string& member) const;
   // Whether the shader declares a descriptor of this name (optional bindings, e.g. scene).
   bool has(const std::string& name) const;
 
