@@ -19,7 +19,13 @@ add_executable(guidegraph_tests
   texture_transform_test.cpp
   reference_cache_test.cpp
   harness.cpp
-  sampling_test.cpp
+  sampling_harness.cpp
+  sampling_statistics_test.cpp
+  sampling_mapping_test.cpp
+  sampling_brdf_test.cpp
+  sampling_glass_test.cpp
+  sampling_lights_test.cpp
+  sampling_guided_test.cpp
   guiding_test.cpp
   world_guide_test.cpp
   error_measure_test.cpp
