@@ -62,8 +62,9 @@ target_compile_definitions(guidegraph_tests PRIVATE
 get_property(_passes GLOBAL PROPERTY GUIDEGRAPH_PASSES)
 add_dependencies(guidegraph_tests guidegraph_cli ${_passes})
 # The viewer's tests need a display: discovered, they skip; ctest runs them under xvfb-run.
+# The camera controller's (ViewerCamera.*) need none.
 if(TARGET guidegraph_viewer_lib)
-  target_sources(guidegraph_tests PRIVATE viewer_test.cpp)
+  target_sources(guidegraph_tests PRIVATE viewer_test.cpp viewer_camera_test.cpp)
   target_link_libraries(guidegraph_tests PRIVATE guidegraph_viewer_lib)
   find_program(GUIDEGRAPH_XVFB_RUN xvfb-run)
   if(GUIDEGRAPH_XVFB_RUN)

@@ -17,8 +17,8 @@ endif()
 set(_backends ${GUIDEGRAPH_IMGUI_BACKENDS}/imgui_impl_glfw.cpp
               ${GUIDEGRAPH_IMGUI_BACKENDS}/imgui_impl_vulkan.cpp)
 set_source_files_properties(${_backends} PROPERTIES COMPILE_OPTIONS "-w")
-add_library(guidegraph_viewer_lib STATIC viewer.cpp viewer_panel.cpp viewer_tools.cpp guide_inspector.cpp
-  ${_backends})
+add_library(guidegraph_viewer_lib STATIC viewer.cpp viewer_window.cpp viewer_camera.cpp
+  viewer_capture.cpp viewer_panel.cpp viewer_tools.cpp guide_inspector.cpp ${_backends})
 target_include_directories(guidegraph_viewer_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   PRIVATE ${GUIDEGRAPH_IMGUI_INCLUDE_DIR} ${GUIDEGRAPH_IMGUI_INCLUDE_DIR}/backends)
 target_link_libraries(guidegraph_viewer_lib PUBLIC guidegraph guidegraph_passes

@@ -20,6 +20,7 @@
 #include "GuideDebug/guide_probe.h"
 #include "guidegraph/graph.h"
 #include "guidegraph/scene.h"
+#include "viewer_camera.h"
 
 struct GLFWwindow;
 
@@ -43,8 +44,6 @@ struct ViewerOptions {
   float renderScale = 1.0f;  // the graphs' size over the window's, 0.25 to 1
   std::filesystem::path splitGraph;  // non-empty: start in split view with this graph on the right
 };
-
-enum class CameraMode { Fly, Orbit, Path };
 
 // A graph's marked outputs the viewer can show: float and unorm textures, not depth.
 std::vector<std::string> displayableOutputsOf(Graph& graph);
@@ -79,7 +78,7 @@ class Viewer {
   // at the next frame(), as when the user drags the window's border.
   void requestWindowSize(uint32_t width, uint32_t height);
   void setCameraMode(CameraMode mode);
-  void setCameraSpeed(float metresPerSecond) { speed_ = metresPerSecond; }
+  void setCameraSpeed(float metresPerSecond) { controller_.speed = metresPerSecond; }
   void setCamera(const Camera& camera);
   // Writes the displayed output as <stem>.exr (linear floats) and <stem>.png.
   void screenshot(const std::filesystem::path& stem);
@@ -131,7 +130,7 @@ class Viewer {
   const std::vector<std::filesystem::path>& availableGraphs() const { return graphs_; }
   const std::filesystem::path& graphFile() const { return graphFile_; }
   uint64_t framesPresented() const { return presented_; }
-  CameraMode cameraMode() const { return mode_; }
+  CameraMode cameraMode() const { return controller_.mode; }
   const Camera& camera() const { return camera_; }
   // Wall-clock time between the last two presented frames and its running average.
   double cpuFrameMs() const { return cpuFrameMs_; }
@@ -141,7 +140,8 @@ class Viewer {
   GLFWwindow* window() const { return window_; }
 
  private:
-  struct Vulkan;
+  struct Vulkan;  // viewer_window.h
+  void createWindow();
   void createVulkan();
   void createSwapchain();
   void destroySwapchain();
@@ -157,6 +157,7 @@ class Viewer {
   void readInspection();
   void waitIdle();
   void record(uint32_t imageIndex, bool capture);
+  void recordCaptureCopy(uint32_t imageIndex);
 
   ViewerOptions options_;
   GLFWwindow* window_ = nullptr;
@@ -175,14 +176,8 @@ class Viewer {
   bool resizePending_ = false;
   uint64_t presented_ = 0;
   // Camera.
-  CameraMode mode_ = CameraMode::Fly;
   Camera camera_;
-  float speed_ = 1.0f;
-  float yaw_ = 0.0f, pitch_ = 0.0f, orbitDistance_ = 1.0f;
-  glm::vec3 orbitTarget_{0.0f};
-  double lastX_ = 0.0, lastY_ = 0.0;
-  bool dragging_ = false;
-  bool zoomed_ = false;
+  CameraController controller_;
   float pathTime_ = 0.0f;
   // Timing.
   std::chrono::steady_clock::time_point last_;

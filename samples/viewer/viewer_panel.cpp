@@ -99,16 +99,18 @@ void Viewer::drawUi() {
   }
 
   if (ImGui::CollapsingHeader("camera", ImGuiTreeNodeFlags_DefaultOpen)) {
-    int mode = int(mode_);
+    int mode = int(controller_.mode);
     bool changed = ImGui::RadioButton("fly", &mode, 0);
     ImGui::SameLine();
     changed |= ImGui::RadioButton("orbit", &mode, 1);
     ImGui::SameLine();
     if (!scene_->cameraPath.empty()) changed |= ImGui::RadioButton("path", &mode, 2);
     if (changed) defer([this, mode] { setCameraMode(CameraMode(mode)); });
-    ImGui::SliderFloat("speed (m/s)", &speed_, 0.01f, 100.0f, "%.2f", ImGuiSliderFlags_Logarithmic);
-    ImGui::TextDisabled(mode_ == CameraMode::Fly ? "WASD, Q/E, right drag looks, Shift x5"
-                                                 : "left drag orbits, wheel zooms");
+    ImGui::SliderFloat("speed (m/s)", &controller_.speed, 0.01f, 100.0f, "%.2f",
+                       ImGuiSliderFlags_Logarithmic);
+    ImGui::TextDisabled(controller_.mode == CameraMode::Fly
+                            ? "WASD, Q/E, right drag looks, Shift x5"
+                            : "left drag orbits, wheel zooms");
     if (ImGui::Button("scene camera")) defer([this] { setCamera(scene_->camera); });
   }
 
