@@ -19,7 +19,13 @@ add_executable(guidegraph_tests
   texture_transform_test.cpp
   reference_cache_test.cpp
   harness.cpp
-  sampling_test.cpp
+  sampling_harness.cpp
+  sampling_statistics_test.cpp
+  sampling_mapping_test.cpp
+  sampling_brdf_test.cpp
+  sampling_glass_test.cpp
+  sampling_lights_test.cpp
+  sampling_guided_test.cpp
   guiding_test.cpp
   world_guide_test.cpp
   error_measure_test.cpp
@@ -56,8 +62,9 @@ target_compile_definitions(guidegraph_tests PRIVATE
 get_property(_passes GLOBAL PROPERTY GUIDEGRAPH_PASSES)
 add_dependencies(guidegraph_tests guidegraph_cli ${_passes})
 # The viewer's tests need a display: discovered, they skip; ctest runs them under xvfb-run.
+# The camera controller's (ViewerCamera.*) need none.
 if(TARGET guidegraph_viewer_lib)
-  target_sources(guidegraph_tests PRIVATE viewer_test.cpp)
+  target_sources(guidegraph_tests PRIVATE viewer_test.cpp viewer_camera_test.cpp)
   target_link_libraries(guidegraph_tests PRIVATE guidegraph_viewer_lib)
   find_program(GUIDEGRAPH_XVFB_RUN xvfb-run)
   if(GUIDEGRAPH_XVFB_RUN)
