@@ -1,5 +1,6 @@
 # The runtime: a shared library, so plugins and the host share one copy of its state.
 add_library(guidegraph SHARED
+  src/compute_pass.cpp
   src/device.cpp
   src/format.cpp
   src/gpu_scene.cpp

@@ -144,6 +144,13 @@ TEST_F(Shaders, ProgramRejectsWrongBindings) {
   device.clearValidationMessages();
 }
 
+TEST(ShaderVariables, PortsBindToTheirNameOrTheNameAndAnUnderscoreWhereGlslReservesIt) {
+  EXPECT_EQ(shaderVariableOf("color"), "color");
+  EXPECT_EQ(shaderVariableOf("mixtureMoments"), "mixtureMoments");
+  EXPECT_EQ(shaderVariableOf("input"), "input_");
+  EXPECT_EQ(shaderVariableOf("output"), "output_");
+}
+
 }  // namespace
 }  // namespace guidegraph::test
 
@@ -172,16 +179,22 @@ TEST_F(NamedPushConstants, ParametersFillTheMembersOfTheirName) {
                           {"jitter", 0.5},
                           {"unused", 1}});
   program.setConstants(params);
-  program.setConstant("hostOnly", 7);
+  program.setConstant("hostOnly", 4000000000.0);  // above INT32_MAX: a uint takes it
+  program.setConstant("jitter", {0.25, 0.75});
+  EXPECT_TRUE(program.hasConstant("jitter"));
+  EXPECT_FALSE(program.hasConstant("unused"));
+  EXPECT_THAT([&] { program.setConstant("jitter", 0.5); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("has 2 components; 1 given")));
   EXPECT_THAT([&] { program.setConstant("nothere", 1); },
               ::testing::ThrowsMessage<Error>(::testing::HasSubstr("no push constant named")));
   EXPECT_THAT([&] { program.setConstant("hostOnly", -1); },
               ::testing::ThrowsMessage<Error>(::testing::HasSubstr("does not fit")));
   EXPECT_THROW(program.setConstant("bounces", 0.5), Error);
-  HostBuffer echo(device, 6 * sizeof(float));
+  HostBuffer echo(device, 7 * sizeof(float));
   program.set("echo", echo.buffer());
   dispatchAndWait(device, program, 1);
-  EXPECT_THAT(echo.read<float>(6), ::testing::ElementsAre(-1.5f, -3.0f, 1.0f, 2.0f, 0.0f, 7.0f));
+  EXPECT_THAT(echo.read<float>(7),
+              ::testing::ElementsAre(-1.5f, -3.0f, 1.0f, 2.0f, 0.25f, 4e9f, 0.75f));
   for (const auto& m : device.validationMessages()) ADD_FAILURE() << m.text;
 }
 

@@ -1,17 +1,18 @@
 // Progressive mean over frames. Single-precision running sums lose the last frames' detail
 // after a few thousand frames, so the sum is kept either Kahan-compensated in float or in
 // double precision; both stay exact to float rounding over 64k frames.
-#include <memory>
-
 #include "common/format_defines.h"
+#include "guidegraph/compute_pass.h"
 #include "guidegraph/device.h"
 #include "guidegraph/registry.h"
 
 namespace guidegraph {
 namespace {
 
-class Accumulate : public RenderPass {
+class Accumulate : public ComputePass {
  public:
+  Accumulate() : ComputePass("Accumulate/Accumulate.comp") {}
+
   static ParamSchema schema() {
     ParamSchema s;
     s.addChoice("precision", "compensated", {"compensated", "double", "single"},
@@ -34,40 +35,37 @@ class Accumulate : public RenderPass {
     }
   }
 
-  void compile(CompileContext& ctx) override {
-    std::string precision = params().getString("precision");
-    if (precision == "double" && !ctx.device.supportsFloat64()) {
+  void addDefines(const CompileContext& ctx, ShaderDefines& defines) const override {
+    if (params().getString("precision") == "double" && !ctx.device.supportsFloat64()) {
       throw Error("precision \"double\" needs shaderFloat64, which " + ctx.device.name() +
                   " lacks; use \"compensated\"");
     }
-    ShaderDefines defines = ctx.defines;
     defines["INPUT_FORMAT"] = rgbaFloatQualifier(ctx.inputFormat("input"), "input");
-    defines["PRECISION"] = precision == "compensated" ? "0" : precision == "double" ? "1" : "2";
-    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
-                                                "Accumulate/Accumulate.comp", defines);
+    defines["PRECISION"] = std::to_string(params().getChoiceIndex("precision"));
+  }
+
+  void compile(CompileContext& ctx) override {
+    ComputePass::compile(ctx);
     count_ = 0;
   }
 
   void reset() override { count_ = 0; }
 
-  void execute(ExecuteContext& ctx) override {
+  void prepareDispatch(ExecuteContext& ctx, ComputeProgram& program) override {
     if (ctx.resetRequested()) count_ = 0;
     uint32_t maxFrames = uint32_t(params().getInt("maxFrames"));
     bool enabled = params().getBool("enabled");
-    // Past maxFrames the sum is left alone and the mean stays put.
+    // Past maxFrames the sum is left alone and the mean stays put; disabled, the output is
+    // the input and the next enabled frame starts over.
     bool add = !enabled || maxFrames == 0 || count_ < maxFrames;
     if (add) ++count_;
-    program_->setConstants(params());  // enabled
-    program_->setConstant("count", count_);
-    program_->setConstant("add", add ? 1 : 0);
-    program_->setConstant("width", ctx.width);
-    ctx.bind(*program_);
-    program_->dispatch(ctx.cmd, ctx.width, ctx.height);
+    program.setConstant("count", count_);
+    program.setConstant("add", add ? 1 : 0);
+    program.setConstant("width", ctx.width);
     if (!enabled) count_ = 0;
   }
 
  private:
-  std::unique_ptr<ComputeProgram> program_;
   uint32_t count_ = 0;
 };
 

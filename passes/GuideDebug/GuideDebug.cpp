@@ -22,17 +22,12 @@ class GuideDebug : public RenderPass {
   }
 
   void reflect(Reflection& r) const override {
-    uint32_t lobes = guidingLobes(params());
     r.addInput("posW", "world position").format(Format::RGBA32F);
     r.addInput("normW", "shading normal").format(Format::RGBA32F);
     r.addInput("baseColor", "base colour and metallic").format(Format::RGBA16F);
     r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
-    r.addInput("moments", "Γ's moments (MixtureTrain.mixtureMoments)")
-        .format(Format::RGBA32F)
-        .layers(lobes);
-    r.addInput("state", "Γ's E[XY], pi, k (MixtureTrain.mixtureState)")
-        .format(Format::RGBA32F)
-        .layers(lobes);
+    guidingPort(r.addInput("moments", "Γ's moments (MixtureTrain.mixtureMoments)"), params());
+    guidingPort(r.addInput("state", "Γ's E[XY], pi, k (MixtureTrain.mixtureState)"), params());
     r.addInputBuffer("vpl", "the VPL buffer Π (GuidedPathTrace.vpl)").bytesPerPixel(48);
     r.addOutput("weight", "pi (sum over lobes), dark blue 0 to yellow 1; grey: untrained (k < 1)")
         .format(Format::RGBA8Unorm);

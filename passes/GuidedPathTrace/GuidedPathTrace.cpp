@@ -1,10 +1,9 @@
 // The path tracer whose first bounce can be guided. With "guiding": false it is the unbiased
 // baseline (BSDF sampling, NEE with MIS, Russian roulette); it always writes the VPL buffer Π
 // that MixtureTrain learns from.
-#include <memory>
-
 #include "common/guiding_lobes.h"
 #include "common/world_guide.h"
+#include "guidegraph/compute_pass.h"
 #include "guidegraph/error.h"
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
@@ -17,8 +16,10 @@ constexpr uint64_t kVplBytes = 48;
 // Bytes of one probe sample (firstBounce "uniform"): three vec4 (GuidedPathTrace.comp).
 constexpr uint64_t kProbeBytes = 48;
 
-class GuidedPathTrace : public RenderPass {
+class GuidedPathTrace : public ComputePass {
  public:
+  GuidedPathTrace() : ComputePass("GuidedPathTrace/GuidedPathTrace.comp") {}
+
   static ParamSchema schema() {
     ParamSchema s;
     s.addBool("guiding", false, "sample the first bounce from the learned mixture").recompiles =
@@ -71,14 +72,10 @@ class GuidedPathTrace : public RenderPass {
     }
     // Read only when guiding: unguided, the mixture passes feeding them are culled.
     bool guiding = params().getBool("guiding");
-    uint32_t lobes = guidingLobes(params());
-    r.addInput("mixtureMoments", "reprojected guiding moments E[X], E[Y], E[X^2], E[Y^2]")
-        .format(Format::RGBA32F)
-        .layers(lobes)
+    guidingPort(r.addInput("mixtureMoments", "reprojected moments E[X], E[Y], E[X^2], E[Y^2]"),
+                params())
         .ignored(!guiding);
-    r.addInput("mixtureState", "reprojected guiding E[XY], pi, k, mean weight")
-        .format(Format::RGBA32F)
-        .layers(lobes)
+    guidingPort(r.addInput("mixtureState", "reprojected E[XY], pi, k, mean weight"), params())
         .ignored(!guiding);
     if (params().getBool("worldGuiding")) {
       r.addInputBuffer("worldCells", "last frame's world-guide cells (WorldGuide.cells, history)");
@@ -89,9 +86,8 @@ class GuidedPathTrace : public RenderPass {
     }
   }
 
-  void compile(CompileContext& ctx) override {
+  void addDefines(const CompileContext& ctx, ShaderDefines& defines) const override {
     if (!ctx.scene) throw Error("GuidedPathTrace needs a scene (render with --scene)");
-    ShaderDefines defines = ctx.defines;
     defineGuidingLobes(defines, params());
     bool uniform = params().getString("firstBounce") == "uniform";
     if (uniform && params().getBool("guiding"))
@@ -101,18 +97,7 @@ class GuidedPathTrace : public RenderPass {
     if (uniform) defines.insert_or_assign("UNIFORM_FIRST_BOUNCE", std::string("1"));
     if (params().getBool("worldGuiding"))
       defines.insert_or_assign("WORLD_GUIDING", std::string("1"));
-    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
-                                                "GuidedPathTrace/GuidedPathTrace.comp", defines);
   }
-
-  void execute(ExecuteContext& ctx) override {
-    program_->setConstants(params());
-    ctx.bind(*program_);
-    program_->dispatch(ctx.cmd, ctx.width, ctx.height);
-  }
-
- private:
-  std::unique_ptr<ComputeProgram> program_;
 };
 
 }  // namespace

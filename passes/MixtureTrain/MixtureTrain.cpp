@@ -1,17 +1,18 @@
 // The guiding training pass: one online-EM step per pixel over VPLs of a 5x5 window, see
 // MixtureTrain.comp and docs/guiding.md.
-#include <memory>
-
 #include "common/guiding_lobes.h"
 #include "common/guiding_training.h"
+#include "guidegraph/compute_pass.h"
 #include "guidegraph/error.h"
 #include "guidegraph/registry.h"
 
 namespace guidegraph {
 namespace {
 
-class MixtureTrain : public RenderPass {
+class MixtureTrain : public ComputePass {
  public:
+  MixtureTrain() : ComputePass("MixtureTrain/MixtureTrain.comp") {}
+
   static ParamSchema schema() {
     ParamSchema s;
     s.addFloat("kMax", 10.0, 1.0, 1000.0,
@@ -41,39 +42,20 @@ class MixtureTrain : public RenderPass {
     r.addInput("normW", "shading normal").format(Format::RGBA32F);
     r.addInput("baseColor", "base colour and metallic").format(Format::RGBA16F);
     r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
-    uint32_t lobes = guidingLobes(params());
-    r.addInput("moments", "this frame's reprojected moments (from Reproject)")
-        .format(Format::RGBA32F)
-        .layers(lobes);
-    r.addInput("state", "this frame's reprojected E[XY], pi, k, mean weight (from Reproject)")
-        .format(Format::RGBA32F)
-        .layers(lobes);
+    guidingPort(r.addInput("moments", "this frame's reprojected moments (from Reproject)"),
+                params());
+    guidingPort(r.addInput("state", "this frame's reprojected E[XY], pi, k, w (from Reproject)"),
+                params());
     r.addInputBuffer("vpl", "the trace's VPL buffer");
-    r.addOutput("mixtureMoments", "trained E[X], E[Y], E[X^2], E[Y^2], a layer per lobe")
-        .format(Format::RGBA32F)
-        .layers(lobes);
-    r.addOutput("mixtureState", "trained E[XY], pi, k, mean weight, a layer per lobe")
-        .format(Format::RGBA32F)
-        .layers(lobes);
+    guidingPort(r.addOutput("mixtureMoments", "trained E[X], E[Y], E[X^2], E[Y^2]"), params());
+    guidingPort(r.addOutput("mixtureState", "trained E[XY], pi, k, mean weight"), params());
   }
 
-  void compile(CompileContext& ctx) override {
+  void addDefines(const CompileContext&, ShaderDefines& defines) const override {
     if (guidingLobes(params()) > 1 && params().getString("rule") == "paper")
       throw Error("MixtureTrain: lobes > 1 needs rule \"stepwise\" (the paper's rule has one)");
-    ShaderDefines defines = ctx.defines;
     defineGuidingLobes(defines, params());
-    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
-                                                "MixtureTrain/MixtureTrain.comp", defines);
   }
-
-  void execute(ExecuteContext& ctx) override {
-    program_->setConstants(params());
-    ctx.bind(*program_);
-    program_->dispatch(ctx.cmd, ctx.width, ctx.height);
-  }
-
- private:
-  std::unique_ptr<ComputeProgram> program_;
 };
 
 }  // namespace

@@ -1,15 +1,16 @@
 // Reprojects the guiding state Γ (two rgba32f textures) into the current frame; see
 // Reproject.comp and docs/guiding.md.
-#include <memory>
-
 #include "common/guiding_lobes.h"
+#include "guidegraph/compute_pass.h"
 #include "guidegraph/registry.h"
 
 namespace guidegraph {
 namespace {
 
-class Reproject : public RenderPass {
+class Reproject : public ComputePass {
  public:
+  Reproject() : ComputePass("Reproject/Reproject.comp") {}
+
   static ParamSchema schema() {
     ParamSchema s;
     s.addFloat("depthThreshold", 0.02, 0.0, 1e9,
@@ -40,36 +41,22 @@ class Reproject : public RenderPass {
     r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
     r.addInput("prevPosW", "last frame's world position (history edge)").format(Format::RGBA32F);
     r.addInput("prevNormW", "last frame's shading normal (history edge)").format(Format::RGBA32F);
-    uint32_t lobes = guidingLobes(params());
-    r.addInput("prevMoments", "last frame's trained moments (history edge from MixtureTrain)")
-        .format(Format::RGBA32F)
-        .layers(lobes);
-    r.addInput("prevState", "last frame's trained E[XY], pi, k, w (history edge from MixtureTrain)")
-        .format(Format::RGBA32F)
-        .layers(lobes);
-    r.addOutput("moments", "E[X], E[Y], E[X^2], E[Y^2] in this frame's hemisphere frames")
-        .format(Format::RGBA32F)
-        .layers(lobes);
-    r.addOutput("state", "E[XY], pi, k, mean weight").format(Format::RGBA32F).layers(lobes);
+    guidingPort(r.addInput("prevMoments", "last frame's trained moments (history edge)"), params());
+    guidingPort(r.addInput("prevState", "last frame's trained E[XY], pi, k, w (history edge)"),
+                params());
+    guidingPort(r.addOutput("moments", "E[X], E[Y], E[X^2], E[Y^2] in this frame's frames"),
+                params());
+    guidingPort(r.addOutput("state", "E[XY], pi, k, mean weight"), params());
   }
 
-  void compile(CompileContext& ctx) override {
-    ShaderDefines defines = ctx.defines;
+  void addDefines(const CompileContext&, ShaderDefines& defines) const override {
     defineGuidingLobes(defines, params());
-    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders, "Reproject/Reproject.comp",
-                                                defines);
   }
 
-  void execute(ExecuteContext& ctx) override {
-    program_->setConstants(params());
-    program_->setConstant("historyValid",
-                          ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW") ? 1 : 0);
-    ctx.bind(*program_);
-    program_->dispatch(ctx.cmd, ctx.width, ctx.height);
+  void prepareDispatch(ExecuteContext& ctx, ComputeProgram& program) override {
+    bool valid = ctx.historyValid("prevMoments") && ctx.historyValid("prevPosW");
+    program.setConstant("historyValid", valid ? 1 : 0);
   }
-
- private:
-  std::unique_ptr<ComputeProgram> program_;
 };
 
 }  // namespace

@@ -1,14 +1,15 @@
 // A procedural image source for graphs and tests that need input without a scene: a smooth
 // gradient, optionally with per-pixel uniform noise whose expected value is the gradient.
-#include <memory>
-
+#include "guidegraph/compute_pass.h"
 #include "guidegraph/registry.h"
 
 namespace guidegraph {
 namespace {
 
-class TestPattern : public RenderPass {
+class TestPattern : public ComputePass {
  public:
+  TestPattern() : ComputePass("TestPattern/TestPattern.comp") {}
+
   static ParamSchema schema() {
     ParamSchema s;
     s.addChoice("pattern", "gradient", {"gradient", "noise", "checker"},
@@ -23,21 +24,10 @@ class TestPattern : public RenderPass {
     r.addOutput("color", "the pattern, linear RGB").format(Format::RGBA32F);
   }
 
-  void compile(CompileContext& ctx) override {
-    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
-                                                "TestPattern/TestPattern.comp", ctx.defines);
+  void prepareDispatch(ExecuteContext& ctx, ComputeProgram& program) override {
+    program.setConstant("frame", double(ctx.frame));
+    program.setConstant("seed", double(ctx.seed));
   }
-
-  void execute(ExecuteContext& ctx) override {
-    program_->setConstants(params());
-    program_->setConstant("frame", double(ctx.frame));
-    program_->setConstant("seed", double(ctx.seed));
-    ctx.bind(*program_);
-    program_->dispatch(ctx.cmd, ctx.width, ctx.height);
-  }
-
- private:
-  std::unique_ptr<ComputeProgram> program_;
 };
 
 }  // namespace

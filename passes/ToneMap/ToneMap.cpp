@@ -1,14 +1,15 @@
 // HDR to display: exposure, a tone curve, then sRGB encoding into an 8-bit texture.
-#include <memory>
-
 #include "common/format_defines.h"
+#include "guidegraph/compute_pass.h"
 #include "guidegraph/registry.h"
 
 namespace guidegraph {
 namespace {
 
-class ToneMap : public RenderPass {
+class ToneMap : public ComputePass {
  public:
+  ToneMap() : ComputePass("ToneMap/ToneMap.comp") {}
+
   static ParamSchema schema() {
     ParamSchema s;
     s.addFloat("exposure", 0.0, -20.0, 20.0, "exposure compensation in stops (scale 2^exposure)");
@@ -25,21 +26,9 @@ class ToneMap : public RenderPass {
     r.addOutput("output", "display colour, sRGB encoded").format(Format::RGBA8Unorm);
   }
 
-  void compile(CompileContext& ctx) override {
-    ShaderDefines defines = ctx.defines;
+  void addDefines(const CompileContext& ctx, ShaderDefines& defines) const override {
     defines["INPUT_FORMAT"] = rgbaFloatQualifier(ctx.inputFormat("input"), "input");
-    program_ =
-        std::make_unique<ComputeProgram>(ctx.device, ctx.shaders, "ToneMap/ToneMap.comp", defines);
   }
-
-  void execute(ExecuteContext& ctx) override {
-    program_->setConstants(params());
-    ctx.bind(*program_);
-    program_->dispatch(ctx.cmd, ctx.width, ctx.height);
-  }
-
- private:
-  std::unique_ptr<ComputeProgram> program_;
 };
 
 }  // namespace

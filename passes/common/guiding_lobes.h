@@ -6,6 +6,7 @@
 #include <string>
 
 #include "guidegraph/params.h"
+#include "guidegraph/pass.h"
 #include "guidegraph/shader.h"
 
 namespace guidegraph {
@@ -19,6 +20,11 @@ inline void addGuidingLobesParam(ParamSchema& s) {
 
 inline uint32_t guidingLobes(const Params& p) {
   return uint32_t(p.getInt("lobes"));
+}
+
+// A port of Γ (moments, or E[XY], pi, k, mean weight): rgba32f, one array layer per lobe.
+inline PortBuilder guidingPort(PortBuilder port, const Params& p) {
+  return port.format(Format::RGBA32F).layers(guidingLobes(p));
 }
 
 inline void defineGuidingLobes(ShaderDefines& defines, const Params& p) {

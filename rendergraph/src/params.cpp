@@ -1,5 +1,6 @@
 #include "guidegraph/params.h"
 
+#include <algorithm>
 #include <cmath>
 #include <iomanip>
 #include <sstream>
@@ -168,6 +169,15 @@ float Params::getFloat(const std::string& name) const {
 }
 std::string Params::getString(const std::string& name) const {
   return get(name).get<std::string>();
+}
+
+uint32_t Params::getChoiceIndex(const std::string& name) const {
+  const ParamDesc* d = schema_ ? schema_->find(name) : nullptr;
+  if (!d || d->type != ParamType::Choice) throw Error(name + ": not a choice parameter");
+  std::string value = getString(name);
+  auto it = std::find(d->choices.begin(), d->choices.end(), value);
+  if (it == d->choices.end()) throw Error(name + ": \"" + value + "\" is not one of its choices");
+  return uint32_t(it - d->choices.begin());
 }
 
 void Params::set(const std::string& name, Json value) {

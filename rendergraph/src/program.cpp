@@ -333,12 +333,9 @@ void ShaderProgram::setConstants(const Params& params) {
       case ParamType::Float:
         setConstant(m.name, double(params.getFloat(m.name)));
         break;
-      case ParamType::Choice: {
-        const std::string value = params.getString(m.name);
-        auto c = std::find(d->choices.begin(), d->choices.end(), value);
-        setConstant(m.name, double(c - d->choices.begin()));
+      case ParamType::Choice:
+        setConstant(m.name, params.getChoiceIndex(m.name));
         break;
-      }
     }
   }
 }

@@ -2,6 +2,7 @@
 // validates graph JSON and command-line overrides and generates the pass reference.
 #pragma once
 
+#include <cstdint>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -61,6 +62,9 @@ class Params {
   int getInt(const std::string& name) const;
   float getFloat(const std::string& name) const;
   std::string getString(const std::string& name) const;
+  // A choice's position among its schema's choices: what a shader receives for it (as a push
+  // constant or a define), so the order lives in the schema alone.
+  uint32_t getChoiceIndex(const std::string& name) const;
   const Json& get(const std::string& name) const;
   void set(const std::string& name, Json value);
   const Json& values() const { return values_; }

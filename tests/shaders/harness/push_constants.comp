@@ -9,7 +9,7 @@ layout(push_constant) uniform Constants {
   int bounces;
   uint enabled;
   uint mode;
-  vec2 jitter;     // a vector: not filled from parameters
+  vec2 jitter;     // a vector: not filled from parameters, set by setConstant
   uint hostOnly;   // no parameter of this name: set by setConstant
 } pc;
 
@@ -20,4 +20,5 @@ void main() {
   echo.values[3] = float(pc.mode);
   echo.values[4] = pc.jitter.x;
   echo.values[5] = float(pc.hostOnly);
+  echo.values[6] = pc.jitter.y;
 }
