@@ -38,8 +38,10 @@ add_library(guidegraph_parsers STATIC
   ${ROOT}/rendergraph/src/device.cpp
   ${ROOT}/rendergraph/src/scene/bvh.cpp
   ${ROOT}/rendergraph/src/scene/environment.cpp
+  ${ROOT}/rendergraph/src/scene/gltf_accessors.cpp
   ${ROOT}/rendergraph/src/scene/gltf_compression.cpp
   ${ROOT}/rendergraph/src/scene/gltf_loader.cpp
+  ${ROOT}/rendergraph/src/scene/gltf_materials.cpp
   ${ROOT}/rendergraph/src/scene/scene.cpp
   ${ROOT}/rendergraph/src/scene/scene_description.cpp
   ${ROOT}/rendergraph/src/scene/texture.cpp)

@@ -20,8 +20,10 @@ add_library(guidegraph SHARED
   src/sampling_tables.cpp
   src/scene/bvh.cpp
   src/scene/environment.cpp
+  src/scene/gltf_accessors.cpp
   src/scene/gltf_compression.cpp
   src/scene/gltf_loader.cpp
+  src/scene/gltf_materials.cpp
   src/scene/scene.cpp
   src/scene/scene_description.cpp
   src/scene/texture.cpp
