@@ -1,7 +1,9 @@
 # Installation and the CMake package (find_package(guidegraph)): docs/embedding.md.
 #
-#   <prefix>/include/guidegraph/*.h                  public headers (rendergraph/include only)
-#   <prefix>/<libdir>/libguidegraph.so*              the runtime
+#   <prefix>/include/guidegraph/*.h                  public headers (rendergraph/include and
+#                                                    rendergraph/scene/include)
+#   <prefix>/<libdir>/libguidegraph.so*              the runtime core
+#   <prefix>/<libdir>/libguidegraph_scene.so*        scenes (guidegraph::scene)
 #   <prefix>/<libdir>/libguidegraph_pass*.a          passes to link (guidegraph::passes)
 #   <prefix>/<libdir>/guidegraph/plugins/<Type>.so   plugins, found relative to the library
 #   <prefix>/<datadir>/guidegraph/shaders/...        GLSL sources, found relative to the library
@@ -44,12 +46,15 @@ if(NOT TARGET guidegraph::passes)
 endif()
 
 set_target_properties(guidegraph PROPERTIES INSTALL_RPATH "")
-install(TARGETS guidegraph ${_pass_libraries}
+# The scene library finds the core beside it.
+set_target_properties(guidegraph_scene PROPERTIES INSTALL_RPATH "$ORIGIN")
+install(TARGETS guidegraph guidegraph_scene ${_pass_libraries}
   EXPORT guidegraphTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/rendergraph/include/guidegraph
+                  ${PROJECT_SOURCE_DIR}/rendergraph/scene/include/guidegraph
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} FILES_MATCHING PATTERN "*.h")
 install(FILES ${PROJECT_SOURCE_DIR}/passes/common/all_passes.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/guidegraph)

@@ -35,17 +35,19 @@ add_library(guidegraph_parsers STATIC
   ${ROOT}/rendergraph/src/format.cpp
   ${ROOT}/rendergraph/src/image_io.cpp
   ${ROOT}/rendergraph/src/resource.cpp
+  ${ROOT}/rendergraph/src/camera.cpp
   ${ROOT}/rendergraph/src/device.cpp
-  ${ROOT}/rendergraph/src/scene/bvh.cpp
-  ${ROOT}/rendergraph/src/scene/environment.cpp
-  ${ROOT}/rendergraph/src/scene/gltf_accessors.cpp
-  ${ROOT}/rendergraph/src/scene/gltf_compression.cpp
-  ${ROOT}/rendergraph/src/scene/gltf_loader.cpp
-  ${ROOT}/rendergraph/src/scene/gltf_materials.cpp
-  ${ROOT}/rendergraph/src/scene/scene.cpp
-  ${ROOT}/rendergraph/src/scene/scene_description.cpp
-  ${ROOT}/rendergraph/src/scene/texture.cpp)
+  ${ROOT}/rendergraph/scene/src/bvh.cpp
+  ${ROOT}/rendergraph/scene/src/environment.cpp
+  ${ROOT}/rendergraph/scene/src/gltf_accessors.cpp
+  ${ROOT}/rendergraph/scene/src/gltf_compression.cpp
+  ${ROOT}/rendergraph/scene/src/gltf_loader.cpp
+  ${ROOT}/rendergraph/scene/src/gltf_materials.cpp
+  ${ROOT}/rendergraph/scene/src/scene.cpp
+  ${ROOT}/rendergraph/scene/src/scene_description.cpp
+  ${ROOT}/rendergraph/scene/src/texture.cpp)
 target_include_directories(guidegraph_parsers PUBLIC ${ROOT}/rendergraph/include
+                                              ${ROOT}/rendergraph/scene/include
                                               ${ROOT}/rendergraph/src)
 target_compile_options(guidegraph_parsers PUBLIC ${SANITIZERS} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(guidegraph_parsers PUBLIC ${SANITIZERS})

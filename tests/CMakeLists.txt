@@ -15,6 +15,7 @@ add_executable(guidegraph_tests
   json_schema_test.cpp
   guide_debug_test.cpp
   graph_desc_header_test.cpp
+  core_headers_test.cpp
   pathtrace_test.cpp
   texture_transform_test.cpp
   reference_cache_test.cpp
@@ -43,7 +44,7 @@ add_executable(guidegraph_tests
   ceiling_fit_test.cpp
 )
 # meshoptimizer's and Draco's encoders write the compressed test files.
-target_link_libraries(guidegraph_tests PRIVATE guidegraph guidegraph_passes guidegraph_cli_lib GTest::gmock GTest::gtest_main
+target_link_libraries(guidegraph_tests PRIVATE guidegraph guidegraph_scene guidegraph_passes guidegraph_cli_lib GTest::gmock GTest::gtest_main
                       meshoptimizer::meshoptimizer guidegraph_draco)
 target_include_directories(guidegraph_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_definitions(guidegraph_tests PRIVATE

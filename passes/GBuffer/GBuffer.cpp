@@ -3,8 +3,8 @@
 #include <memory>
 
 #include "guidegraph/error.h"
-#include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
+#include "guidegraph/scene_resources.h"
 
 namespace guidegraph {
 namespace {
@@ -63,7 +63,7 @@ class GBuffer : public RenderPass {
     for (const Channel& c : kChannels) desc.colorFormats.push_back(c.format);
     desc.depthFormat = Format::D32F;
     program_ = std::make_unique<GraphicsProgram>(ctx.device, ctx.shaders, desc);
-    triangles_ = uint32_t(ctx.scene->scene().triangleCount());
+    triangles_ = ctx.scene->triangleCount();
   }
 
   void execute(ExecuteContext& ctx) override {

@@ -6,8 +6,8 @@
 #include "common/guiding_lobes.h"
 #include "common/world_guide.h"
 #include "guidegraph/error.h"
-#include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
+#include "guidegraph/scene_resources.h"
 
 namespace guidegraph {
 namespace {

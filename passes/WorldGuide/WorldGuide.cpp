@@ -8,9 +8,8 @@
 #include "common/guiding_training.h"
 #include "common/world_guide.h"
 #include "guidegraph/error.h"
-#include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
-#include "guidegraph/scene.h"
+#include "guidegraph/scene_resources.h"
 
 namespace guidegraph {
 namespace {
@@ -49,7 +48,7 @@ class WorldGuide : public RenderPass {
 
   void compile(CompileContext& ctx) override {
     if (!ctx.scene) throw Error("WorldGuide needs a scene (render with --scene)");
-    Bounds3 bounds = ctx.scene->scene().bounds;
+    Bounds3 bounds = ctx.scene->bounds();
     float diagonal = bounds.empty() ? 1.0f : glm::length(bounds.diagonal());
     cellSize_ = std::max(diagonal, 1e-6f) * params().getFloat("cellSize");
     ShaderDefines defines = ctx.defines;

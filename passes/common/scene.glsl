@@ -1,6 +1,6 @@
-// The scene as GpuScene uploads it (rendergraph/src/gpu_scene.cpp mirrors these structs), BVH
-// traversal and surface reconstruction. Bindings 20 and up belong to the scene; passes use
-// lower ones. Features compile in only where the scene has them (HAS_* defines).
+// The scene as GpuScene uploads it (rendergraph/scene/src/gpu_scene.cpp mirrors these
+// structs), BVH traversal and surface reconstruction. Bindings 20 and up belong to the scene;
+// passes use lower ones. Features compile in only where the scene has them (HAS_* defines).
 #ifndef GUIDEGRAPH_SCENE_GLSL
 #define GUIDEGRAPH_SCENE_GLSL
 

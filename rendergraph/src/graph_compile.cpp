@@ -6,9 +6,9 @@
 #include "graph_impl.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
-#include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
 #include "guidegraph/resource.h"
+#include "guidegraph/scene_resources.h"
 
 namespace guidegraph {
 
@@ -337,7 +337,7 @@ void Graph::Impl::compilePasses() {
   vkBindBufferMemory(device.handle(), frameData.buffer, frameDataMemory, 0);
   frameData.name = "frameData";
   frameData.size = sizeof(FrameData);
-  if (options.scene) camera = options.scene->scene().camera;
+  if (options.scene) camera = options.scene->camera();
 
   VkCommandBufferAllocateInfo alloc{VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO};
   alloc.commandPool = device.commandPool();

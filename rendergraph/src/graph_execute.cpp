@@ -5,7 +5,6 @@
 #include "graph_impl.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
-#include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
 #include "guidegraph/resource.h"
 

@@ -26,6 +26,6 @@ add_custom_target(host_embed_shaders DEPENDS ${_spirv})
 
 add_executable(host-embed main.cpp)
 add_dependencies(host-embed host_embed_shaders)
-target_link_libraries(host-embed PRIVATE guidegraph::guidegraph Vulkan::Vulkan)
+target_link_libraries(host-embed PRIVATE guidegraph::guidegraph guidegraph::scene Vulkan::Vulkan)
 target_compile_definitions(host-embed PRIVATE
   HOST_EMBED_SHADER_DIR="${CMAKE_CURRENT_BINARY_DIR}")

@@ -21,7 +21,7 @@ add_library(guidegraph_viewer_lib STATIC viewer.cpp viewer_panel.cpp viewer_tool
   ${_backends})
 target_include_directories(guidegraph_viewer_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
   PRIVATE ${GUIDEGRAPH_IMGUI_INCLUDE_DIR} ${GUIDEGRAPH_IMGUI_INCLUDE_DIR}/backends)
-target_link_libraries(guidegraph_viewer_lib PUBLIC guidegraph guidegraph_passes
+target_link_libraries(guidegraph_viewer_lib PUBLIC guidegraph guidegraph_scene guidegraph_passes
   PRIVATE glfw ${GUIDEGRAPH_IMGUI_LIBRARY} ${GUIDEGRAPH_STB_LIBRARY} Vulkan::Vulkan)
 
 add_executable(guidegraph_view main.cpp)

@@ -9,16 +9,17 @@
 #include <string>
 #include <vector>
 
+#include "guidegraph/camera.h"
 #include "guidegraph/graph_desc.h"
 #include "guidegraph/params.h"
 #include "guidegraph/pass.h"
-#include "guidegraph/scene.h"
 #include "guidegraph/shader.h"
 
 namespace guidegraph {
 
 class Device;
 class PassRegistry;
+class SceneResources;
 
 struct GraphOptions {
   uint32_t width = 320;
@@ -26,28 +27,9 @@ struct GraphOptions {
   uint32_t seed = 0;
   ShaderDefines defines;
   bool aliasTransients = true;
-  // The scene passes render (not owned); null for graphs that need none.
-  GpuScene* scene = nullptr;
+  // The scene passes render (not owned, e.g. a GpuScene); null for graphs that need none.
+  const SceneResources* scene = nullptr;
 };
-
-// Mirrors FrameData in passes/common/frame.glsl (std430).
-struct FrameData {
-  glm::mat4 viewProjection;
-  glm::mat4 previousViewProjection;
-  glm::vec4 cameraPosition;  // xyz, w = tan(vertical fov / 2)
-  glm::vec4 cameraForward;   // unit
-  glm::vec4
-      cameraRight;     // scaled by aspect * tan(fov / 2): pixel rays are forward + x right + y up
-  glm::vec4 cameraUp;  // scaled by tan(fov / 2)
-  glm::vec4 previousCameraPosition;
-  glm::uvec4 frameInfo;  // width, height, frame, seed
-  glm::vec4 depthRange;  // near, 0 (the far plane is at infinity)
-};
-
-// Vulkan-convention (depth 0..1, +Y up in NDC with the flipped viewport) matrices; `aspect`
-// (the image's) is used rather than the camera's stored aspect ratio. Reversed-Z, infinite far
-// plane: depth is 1 at the near plane and 0 at infinity.
-glm::mat4 viewProjectionMatrix(const Camera& camera, float aspect);
 
 // A host image bound to a texture import for the frames recorded after the call. It must stay
 // alive (and unchanged) until the GPU has finished those frames.

@@ -18,7 +18,7 @@ namespace guidegraph {
 
 class Device;
 class ShaderLibrary;
-class GpuScene;
+class SceneResources;
 
 enum class PortDirection { Input, Output, Internal };
 
@@ -122,7 +122,7 @@ struct CompileContext {
   uint32_t width;
   uint32_t height;
   // The scene the graph renders, or null; its feature defines are already in `defines`.
-  GpuScene* scene;
+  const SceneResources* scene;
   // Defines every pass of this graph compiles with (scene features, graph-wide switches).
   ShaderDefines defines;
   // Formats of the resources connected to this pass's inputs (Unknown when unconnected).
@@ -137,7 +137,7 @@ class ExecuteContext {
   uint32_t seed = 0;
   uint32_t width = 0;
   uint32_t height = 0;
-  GpuScene* scene = nullptr;
+  const SceneResources* scene = nullptr;
   // This frame's cameras and counters (passes/common/frame.glsl), bound as "frameData".
   Buffer* frameData = nullptr;
 

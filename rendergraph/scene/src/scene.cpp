@@ -90,10 +90,6 @@ glm::vec3 Material::absorption() const {
   return -glm::log(color) / attenuationDistance;
 }
 
-glm::mat4 Camera::viewMatrix() const {
-  return glm::lookAt(position, target, up);
-}
-
 Camera CameraPath::evaluate(float t, const Camera& base) const {
   Camera camera = base;
   if (keyframes.empty()) return camera;

@@ -15,7 +15,7 @@
 #include <map>
 #include <set>
 
-#include "../json_text.h"
+#include "../../src/json_text.h"  // the core's strict JSON reading
 #include "gltf_compression.h"
 #include "gltf_importer.h"
 #include "guidegraph/scene.h"

@@ -10,6 +10,7 @@
 #include "guidegraph/bvh.h"
 #include "guidegraph/resource.h"
 #include "guidegraph/scene.h"
+#include "guidegraph/scene_resources.h"
 #include "guidegraph/shader.h"
 
 namespace guidegraph {
@@ -33,10 +34,10 @@ struct GpuSceneOptions {
   bool forceBufferAddresses = false;
 };
 
-class GpuScene {
+class GpuScene : public SceneResources {
  public:
   GpuScene(Device& device, std::shared_ptr<const Scene> scene, const GpuSceneOptions& options = {});
-  ~GpuScene();
+  ~GpuScene() override;
   GpuScene(const GpuScene&) = delete;
   GpuScene& operator=(const GpuScene&) = delete;
 
@@ -44,15 +45,19 @@ class GpuScene {
   const SceneFeatures& features() const { return features_; }
   // Features as shader defines; `forceAllFeatures` compiles every effect in (for tests and the
   // cost comparison of shader permutations).
-  ShaderDefines defines() const;
+  ShaderDefines defines() const override;
   void setForceAllFeatures(bool force) { forceAll_ = force; }
+  // The scene's camera, triangle count and bounds (what SceneResources offers passes).
+  Camera camera() const override { return scene_->camera; }
+  uint32_t triangleCount() const override { return uint32_t(scene_->triangleCount()); }
+  Bounds3 bounds() const override { return scene_->bounds; }
   const Bvh& bvh() const { return bvh_; }
   double bvhBuildSeconds() const { return bvh_.stats.buildSeconds; }
 
   // Binds every scene resource the program's shader declares (sceneInfo, vertices,
   // triangles, bvhNodes, bvhTriangles, materials, emissiveTriangles, emissiveAlias, lights,
   // environmentAlias, textureAtlas, environmentMap).
-  void bind(ShaderProgram& program) const;
+  void bind(ShaderProgram& program) const override;
   Buffer* buffer(const std::string& name);
   Texture* texture(const std::string& name);
   // Moves or recolours the sun between frames (a light that changes while the geometry does

@@ -9,8 +9,8 @@
 //     KHR_mesh_quantization, KHR_texture_transform (applied in the shaders' uv lookup),
 //     KHR_materials_pbrSpecularGlossiness (converted to metallic-roughness), and
 //     KHR_materials_emissive_strength, and glass from KHR_materials_transmission,
-//     KHR_materials_ior and KHR_materials_volume (see Material). A required extension outside this list is an error;
-//     an optional one is a warning (docs/scenes.md lists what is approximated);
+//     KHR_materials_ior and KHR_materials_volume (see Material). A required extension outside this
+//     list is an error; an optional one is a warning (docs/scenes.md lists what is approximated);
 //   - a scene description (*.scene.json) that wraps a glTF file and adds material overrides,
 //     a sun, an environment map, a camera and a camera path.
 //
@@ -58,12 +58,14 @@
 #include <utility>
 #include <vector>
 
+#include "guidegraph/bounds.h"
+#include "guidegraph/camera.h"
 #include "guidegraph/error.h"
 
 namespace guidegraph {
 
 // ---------------------------------------------------------------------------------------------
-// Geometry
+// Geometry (Bounds3 is a core type: guidegraph/bounds.h)
 
 // One world-space vertex. 48 bytes, vec4-aligned: usable as a std430 struct
 //   struct Vertex { vec3 position; float u; vec3 normal; float v; vec4 tangent; };
@@ -80,20 +82,6 @@ struct Vertex {
   bool hasTangent() const { return tangent.w != 0.0f; }
 };
 static_assert(sizeof(Vertex) == 48, "Vertex must match its std430 layout");
-
-// Axis-aligned bounding box; empty when min > max.
-struct Bounds3 {
-  glm::vec3 min{std::numeric_limits<float>::infinity()};
-  glm::vec3 max{-std::numeric_limits<float>::infinity()};
-
-  bool empty() const { return min.x > max.x || min.y > max.y || min.z > max.z; }
-  void extend(const glm::vec3& p) {
-    min = glm::min(min, p);
-    max = glm::max(max, p);
-  }
-  glm::vec3 center() const { return 0.5f * (min + max); }
-  glm::vec3 diagonal() const { return max - min; }
-};
 
 // ---------------------------------------------------------------------------------------------
 // Materials and textures
@@ -202,7 +190,7 @@ struct Material {
 };
 
 // ---------------------------------------------------------------------------------------------
-// Lights and cameras
+// Lights and cameras (Camera is a core type: guidegraph/camera.h)
 
 enum class LightType : uint32_t { Point = 0, Spot = 1, Directional = 2 };
 
@@ -234,22 +222,6 @@ struct EnvironmentMap {
   std::vector<float> rgb;  // width * height * 3 floats, rows top (+Y) to bottom
   float intensity = 1.0f;
   float rotationDegrees = 0.0f;  // rotation about +Y
-};
-
-// A pinhole camera.
-struct Camera {
-  std::string name;
-  glm::vec3 position{0.0f};
-  glm::vec3 target{0.0f, 0.0f, -1.0f};
-  glm::vec3 up{0.0f, 1.0f, 0.0f};
-  float verticalFovDegrees = 45.0f;
-  float aspectRatio = 0.0f;  // 0 = use the framebuffer's
-  float zNear = 0.01f;
-  float zFar = 0.0f;  // 0 = infinite
-
-  glm::vec3 forward() const { return glm::normalize(target - position); }
-  // Right-handed view matrix (camera looks down -Z), as glm::lookAt.
-  glm::mat4 viewMatrix() const;
 };
 
 struct CameraKeyframe {

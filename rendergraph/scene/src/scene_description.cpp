@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "../json_text.h"
+#include "../../src/json_text.h"  // the core's strict JSON reading
 #include "guidegraph/scene.h"
 #include "internal.h"
 
