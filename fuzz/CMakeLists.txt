@@ -48,7 +48,8 @@ add_library(guidegraph_parsers STATIC
   ${ROOT}/rendergraph/scene/src/texture.cpp)
 target_include_directories(guidegraph_parsers PUBLIC ${ROOT}/rendergraph/include
                                               ${ROOT}/rendergraph/scene/include
-                                              ${ROOT}/rendergraph/src)
+                                              ${ROOT}/rendergraph/src
+                                              ${ROOT}/rendergraph/scene/src)
 target_compile_options(guidegraph_parsers PUBLIC ${SANITIZERS} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(guidegraph_parsers PUBLIC ${SANITIZERS})
 target_link_libraries(guidegraph_parsers

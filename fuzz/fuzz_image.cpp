@@ -8,7 +8,7 @@
 #include "guidegraph/error.h"
 #include "guidegraph/image_io.h"
 #include "guidegraph/scene.h"
-#include "scene/internal.h"
+#include "internal.h"  // rendergraph/scene/src: detail::decodeImageRgba8
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace guidegraph;
