@@ -5,8 +5,8 @@
 #include "common/world_guide.h"
 #include "guidegraph/compute_pass.h"
 #include "guidegraph/error.h"
-#include "guidegraph/gpu_scene.h"
 #include "guidegraph/registry.h"
+#include "guidegraph/scene_resources.h"
 
 namespace guidegraph {
 namespace {

@@ -3,7 +3,7 @@
 #include <set>
 
 #include "guidegraph/error.h"
-#include "guidegraph/gpu_scene.h"
+#include "guidegraph/scene_resources.h"
 
 namespace guidegraph {
 
