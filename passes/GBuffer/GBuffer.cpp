@@ -2,6 +2,7 @@
 // with its material, motion vectors against the previous frame's camera and linear depth.
 #include <memory>
 
+#include "common/gbuffer_channels.h"
 #include "guidegraph/error.h"
 #include "guidegraph/registry.h"
 #include "guidegraph/scene_resources.h"
@@ -19,27 +20,6 @@ float halton(uint32_t index, uint32_t base) {
   return result;
 }
 
-struct Channel {
-  const char* name;
-  Format format;
-  const char* doc;
-};
-
-constexpr Channel kChannels[] = {
-    {"posW", Format::RGBA32F, "world position; w = 1 where geometry was hit, 0 for background"},
-    {"normW", Format::RGBA32F,
-     "shading normal (normal-mapped), facing the camera; w: material index + 1"},
-    {"faceNormalW", Format::RGBA32F, "geometric normal, facing the camera"},
-    {"baseColor", Format::RGBA16F, "glTF base colour (rgb) and metallic (a)"},
-    {"specRough", Format::RGBA16F,
-     "x: KHR_materials_specular factor, y: perceptual roughness, z: KHR_materials_transmission "
-     "factor, w: index of refraction beyond the surface over the camera side's (ior entering a "
-     "front face, 1 / ior leaving a back face)"},
-    {"emissive", Format::RGBA16F, "radiance emitted towards the camera"},
-    {"mvec", Format::RG32F, "motion vector: previous minus current position in UV units"},
-    {"linearZ", Format::RG32F, "x: view-space depth, y: its screen-space derivative"},
-};
-
 class GBuffer : public RenderPass {
  public:
   static ParamSchema schema() {
@@ -49,7 +29,7 @@ class GBuffer : public RenderPass {
   }
 
   void reflect(Reflection& r) const override {
-    for (const Channel& c : kChannels)
+    for (const GBufferChannel& c : kGBufferChannels)
       r.addOutput(c.name, c.doc).format(c.format).use(TextureUse::ColorAttachment);
     r.addInternal("depth", "depth buffer").format(Format::D32F).use(TextureUse::DepthAttachment);
   }
@@ -60,7 +40,7 @@ class GBuffer : public RenderPass {
     desc.vertexShader = "GBuffer/GBuffer.vert";
     desc.fragmentShader = "GBuffer/GBuffer.frag";
     desc.defines = ctx.defines;
-    for (const Channel& c : kChannels) desc.colorFormats.push_back(c.format);
+    for (const GBufferChannel& c : kGBufferChannels) desc.colorFormats.push_back(c.format);
     desc.depthFormat = Format::D32F;
     program_ = std::make_unique<GraphicsProgram>(ctx.device, ctx.shaders, desc);
     triangles_ = ctx.scene->triangleCount();
@@ -77,7 +57,7 @@ class GBuffer : public RenderPass {
     program_->setConstant("jitter", {jitterX, jitterY});
     ctx.bind(*program_);
     std::vector<Texture*> colors;
-    for (const Channel& c : kChannels) colors.push_back(&ctx.texture(c.name));
+    for (const GBufferChannel& c : kGBufferChannels) colors.push_back(&ctx.texture(c.name));
     const float clear[4] = {0.0f, 0.0f, 0.0f, 0.0f};
     program_->draw(ctx.cmd, colors, &ctx.texture("depth"), triangles_ * 3, clear);
   }

@@ -4,6 +4,7 @@
 #include <memory>
 
 #include "GuideDebug/guide_probe.h"
+#include "common/gbuffer_channels.h"
 #include "common/guiding_lobes.h"
 #include "guidegraph/registry.h"
 
@@ -22,10 +23,7 @@ class GuideDebug : public RenderPass {
   }
 
   void reflect(Reflection& r) const override {
-    r.addInput("posW", "world position").format(Format::RGBA32F);
-    r.addInput("normW", "shading normal").format(Format::RGBA32F);
-    r.addInput("baseColor", "base colour and metallic").format(Format::RGBA16F);
-    r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
+    addGBufferInputs(r, {"posW", "normW", "baseColor", "specRough"});
     guidingPort(r.addInput("moments", "Γ's moments (MixtureTrain.mixtureMoments)"), params());
     guidingPort(r.addInput("state", "Γ's E[XY], pi, k (MixtureTrain.mixtureState)"), params());
     r.addInputBuffer("vpl", "the VPL buffer Π (GuidedPathTrace.vpl)").bytesPerPixel(48);

@@ -1,6 +1,7 @@
 // The path tracer whose first bounce can be guided. With "guiding": false it is the unbiased
 // baseline (BSDF sampling, NEE with MIS, Russian roulette); it always writes the VPL buffer Π
 // that MixtureTrain learns from.
+#include "common/gbuffer_channels.h"
 #include "common/guiding_lobes.h"
 #include "common/world_guide.h"
 #include "guidegraph/compute_pass.h"
@@ -46,12 +47,7 @@ class GuidedPathTrace : public ComputePass {
   }
 
   void reflect(Reflection& r) const override {
-    r.addInput("posW", "world position (w = 0: background)").format(Format::RGBA32F);
-    r.addInput("normW", "shading normal").format(Format::RGBA32F);
-    r.addInput("faceNormalW", "geometric normal").format(Format::RGBA32F);
-    r.addInput("baseColor", "base colour and metallic").format(Format::RGBA16F);
-    r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
-    r.addInput("emissive", "emission seen by the camera").format(Format::RGBA16F);
+    addGBufferInputs(r, {"posW", "normW", "faceNormalW", "baseColor", "specRough", "emissive"});
     r.addOutput("color", "radiance estimate, 1 sample per pixel").format(Format::RGBA32F);
     r.addOutput("diffuseIllumination", "diffuse lighting divided by diffuseAlbedo")
         .format(Format::RGBA32F);

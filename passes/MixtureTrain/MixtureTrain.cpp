@@ -1,5 +1,6 @@
 // The guiding training pass: one online-EM step per pixel over VPLs of a 5x5 window, see
 // MixtureTrain.comp and docs/guiding.md.
+#include "common/gbuffer_channels.h"
 #include "common/guiding_lobes.h"
 #include "common/guiding_training.h"
 #include "guidegraph/compute_pass.h"
@@ -38,10 +39,7 @@ class MixtureTrain : public ComputePass {
   }
 
   void reflect(Reflection& r) const override {
-    r.addInput("posW", "world position").format(Format::RGBA32F);
-    r.addInput("normW", "shading normal").format(Format::RGBA32F);
-    r.addInput("baseColor", "base colour and metallic").format(Format::RGBA16F);
-    r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
+    addGBufferInputs(r, {"posW", "normW", "baseColor", "specRough"});
     guidingPort(r.addInput("moments", "this frame's reprojected moments (from Reproject)"),
                 params());
     guidingPort(r.addInput("state", "this frame's reprojected E[XY], pi, k, w (from Reproject)"),

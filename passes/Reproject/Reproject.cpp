@@ -1,5 +1,6 @@
 // Reprojects the guiding state Γ (two rgba32f textures) into the current frame; see
 // Reproject.comp and docs/guiding.md.
+#include "common/gbuffer_channels.h"
 #include "common/guiding_lobes.h"
 #include "guidegraph/compute_pass.h"
 #include "guidegraph/registry.h"
@@ -35,12 +36,9 @@ class Reproject : public ComputePass {
   }
 
   void reflect(Reflection& r) const override {
-    r.addInput("mvec", "motion vectors (previous uv - current uv)").format(Format::RG32F);
-    r.addInput("posW", "world position").format(Format::RGBA32F);
-    r.addInput("normW", "shading normal").format(Format::RGBA32F);
-    r.addInput("specRough", "specular factor and roughness").format(Format::RGBA16F);
-    r.addInput("prevPosW", "last frame's world position (history edge)").format(Format::RGBA32F);
-    r.addInput("prevNormW", "last frame's shading normal (history edge)").format(Format::RGBA32F);
+    addGBufferInputs(r, {"mvec", "posW", "normW", "specRough"});
+    r.addInput("prevPosW", "last frame's posW (history edge)").format(Format::RGBA32F);
+    r.addInput("prevNormW", "last frame's normW (history edge)").format(Format::RGBA32F);
     guidingPort(r.addInput("prevMoments", "last frame's trained moments (history edge)"), params());
     guidingPort(r.addInput("prevState", "last frame's trained E[XY], pi, k, w (history edge)"),
                 params());
