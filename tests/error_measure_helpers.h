@@ -9,6 +9,7 @@
 #include "ErrorMeasure/error_measure.h"
 #include "ImageLoader/image_loader.h"
 #include "guidegraph/image_io.h"
+#include "guidegraph/resource.h"
 #include "test_common.h"
 
 namespace guidegraph::test {
@@ -29,10 +30,10 @@ class ErrorMeasureTest : public GraphTest {
                             const std::filesystem::path& test, uint32_t width, uint32_t height,
                             const std::string& paramsJson = "{}") {
     graph = makeGraph(errorMeasureGraph(paramsJson), width, height);
-    setImageLoaderFile(graph->pass("ref"), reference);
-    setImageLoaderFile(graph->pass("test"), test);
+    graph->setParam("ref", "file", reference.string());
+    graph->setParam("test", "file", test.string());
     graph->execute();
-    return errorMeasureMeans(device, *graph, "measure");
+    return parseErrorMetrics(readBufferBytes(device, graph->buffer("measure.metrics")));
   }
 
   // Writes both images as EXR (linear, exact) under `dir` and measures them.

@@ -2,6 +2,7 @@
 // computed here independently in double precision.
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "error_measure_helpers.h"
 #include "guidegraph/resource.h"
@@ -256,10 +257,12 @@ TEST_F(ErrorMeasureCrafted, ManualRangeMustBeOrdered) {
 
 class ImageLoaderPass : public ErrorMeasureTest {
  protected:
-  std::string loadError(const std::filesystem::path& file, uint32_t w, uint32_t h) {
-    graph = makeGraph(errorMeasureGraph(), w, h);
+  // The error of building the graph and running one frame with pass 'ref' loading `file`.
+  std::string loadError(const Json& file, uint32_t w, uint32_t h) {
     try {
-      setImageLoaderFile(graph->pass("ref"), file);
+      graph = makeGraph(errorMeasureGraph(), w, h);
+      graph->setParam("ref", "file", file);
+      graph->execute();
     } catch (const Error& e) {
       return e.what();
     }
@@ -267,22 +270,64 @@ class ImageLoaderPass : public ErrorMeasureTest {
   }
 };
 
-TEST_F(ImageLoaderPass, MissingFileAndSizeMismatchNameTheFile) {
+TEST_F(ImageLoaderPass, ErrorsNameThePassTheParameterAndTheFile) {
   auto d = tempDir("image-loader");
-  EXPECT_THAT(loadError(d / "nowhere.exr", 8, 8), HasSubstr("nowhere.exr: image file not found"));
+  std::string missing = loadError((d / "nowhere.exr").string(), 8, 8);
+  EXPECT_THAT(missing, HasSubstr("ImageLoader 'ref': parameter 'file': "));
+  EXPECT_THAT(missing, HasSubstr("nowhere.exr: image file not found"));
   saveImage(d / "small.exr", uniformImage(4, 2, 1, 1, 1));
-  EXPECT_THAT(loadError(d / "small.exr", 8, 8),
-              HasSubstr("small.exr: image is 4x2 but graph pass 'ref' runs at 8x8"));
-  EXPECT_THAT(
-      [&] {
-        try {
-          setImageLoaderFile(graph->pass("measure"), d / "small.exr");
-        } catch (const Error& e) {
-          return std::string(e.what());
-        }
-        return std::string();
-      }(),
-      HasSubstr("not an ImageLoader"));
+  std::string small = loadError((d / "small.exr").string(), 8, 8);
+  EXPECT_THAT(small, HasSubstr("ImageLoader 'ref': parameter 'file': "));
+  EXPECT_THAT(small, HasSubstr("small.exr: image is 4x2 but the graph runs at 8x8"));
+  EXPECT_THAT(loadError(3, 8, 8),
+              HasSubstr("passes.ref.params.file: expected a file path (a string), got 3"));
+  // In the graph file the pass fails when the graph is built, naming the graph and the pass.
+  EXPECT_THAT(compileError(R"({"passes": {"ref": {"type": "ImageLoader",
+    "params": {"file": "/nowhere/at/all.png"}}}, "outputs": ["ref.color"]})"),
+              HasSubstr("passes.ref (ImageLoader): ImageLoader 'ref': parameter 'file': "));
+}
+
+TEST(PathParam, IsAStringOfBoundedLengthWithoutNul) {
+  ParamSchema schema;
+  schema.addPath("file", "", "a file");
+  EXPECT_EQ(schema.check("file", "images/a.exr"), "");
+  EXPECT_EQ(schema.check("file", ""), "");
+  EXPECT_THAT(schema.check("file", true), HasSubstr("expected a file path (a string), got true"));
+  EXPECT_THAT(schema.check("file", std::string(kMaxPathParamBytes + 1, 'a')),
+              HasSubstr("at most 4096 bytes, got 4097 bytes"));
+  EXPECT_THAT(schema.check("file", std::string("a\0b", 3)), HasSubstr("NUL"));
+  EXPECT_EQ(schema.parseText("file", "0.5"), Json("0.5"));  // a file named 0.5 stays text
+}
+
+TEST_F(ImageLoaderPass, RelativePathsInAGraphFileAreBesideIt) {
+  auto d = tempDir("image-loader-relative");
+  std::filesystem::create_directories(d / "images");
+  saveImage(d / "images" / "a.exr", uniformImage(2, 2, 0.5f, 0.25f, 1.0f));
+  graph = makeGraph(R"({"passes": {"ref": {"type": "ImageLoader",
+    "params": {"file": "images/a.exr"}}}, "outputs": ["ref.color"]})",
+                    2, 2, (d / "graph.json").string());
+  graph->execute();
+  EXPECT_FLOAT_EQ(readTexture(device, graph->texture("ref.color"))[1], 0.25f);
+}
+
+TEST_F(ImageLoaderPass, AChangedFileIsLoadedAtTheNextFrame) {
+  auto d = tempDir("image-loader-reload");
+  saveImage(d / "a.exr", uniformImage(2, 2, 1.0f, 1.0f, 1.0f));
+  saveImage(d / "b.exr", uniformImage(2, 2, 2.0f, 2.0f, 2.0f));
+  graph =
+      makeGraph(R"({"passes": {"ref": {"type": "ImageLoader"}}, "outputs": ["ref.color"]})", 2, 2);
+  graph->setParam("ref", "file", (d / "a.exr").string());
+  graph->execute();
+  EXPECT_FLOAT_EQ(readTexture(device, graph->texture("ref.color"))[0], 1.0f);
+  graph->setParam("ref", "file", (d / "b.exr").string());
+  graph->execute();
+  EXPECT_FLOAT_EQ(readTexture(device, graph->texture("ref.color"))[0], 2.0f);
+  // A bad file at run time keeps the pass's last image: the next good one loads again.
+  graph->setParam("ref", "file", (d / "missing.exr").string());
+  EXPECT_THROW(graph->execute(), Error);
+  graph->setParam("ref", "file", (d / "a.exr").string());
+  graph->execute();
+  EXPECT_FLOAT_EQ(readTexture(device, graph->texture("ref.color"))[0], 1.0f);
 }
 
 TEST_F(ImageLoaderPass, UnsetFileFailsAtExecute) {
@@ -307,6 +352,70 @@ TEST_F(ImageLoaderPass, ExrIsLinearAndPngIsSrgbDecoded) {
   EXPECT_NEAR(png[1], 1.0, 1e-6);           // clamped when written
   EXPECT_NEAR(png[2], 0.0, 1e-6);
   EXPECT_NEAR(png[3], 0.25, 0.5 / 255);  // alpha stays as stored
+}
+
+// --- parseErrorMetrics on crafted bytes: no device needed. ---
+
+// A metrics buffer for a w x h frame: header words set by the test, pixels 4 floats each.
+std::vector<uint8_t> metricsBytes(uint32_t w, uint32_t h, const std::vector<float>& pixels) {
+  std::vector<uint8_t> bytes(64 + pixels.size() * sizeof(float));
+  auto put = [&](size_t word, const void* value) { std::memcpy(&bytes[4 * word], value, 4); };
+  uint32_t exposures = 3, wanted = 5;
+  float start = -2.0f, stop = 1.5f, median = 0.25f, maxLum = 8.0f;
+  put(1, &exposures);
+  put(2, &wanted);
+  put(3, &w);
+  put(4, &start);
+  put(5, &stop);
+  put(7, &median);
+  put(8, &maxLum);
+  put(9, &h);
+  std::memcpy(bytes.data() + 64, pixels.data(), pixels.size() * sizeof(float));
+  return bytes;
+}
+
+std::string parseError(const std::vector<uint8_t>& bytes) {
+  try {
+    parseErrorMetrics(bytes);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ParseErrorMetrics, ReducesPixelsAndCopiesTheHeader) {
+  // Two pixels; the second has a non-finite input (-1 squared errors).
+  std::vector<uint8_t> bytes =
+      metricsBytes(2, 1, {0.5f, 0.25f, 0.1f, 0.3f, -1.0f, -1.0f, 1.0f, 1.0f});
+  ErrorMetrics m = parseErrorMetrics(bytes);
+  EXPECT_EQ(m.pixels, 2u);
+  EXPECT_EQ(m.nonFinitePixels, 1u);
+  EXPECT_DOUBLE_EQ(m.mse, 0.5);
+  EXPECT_DOUBLE_EQ(m.relMse, 0.25);
+  EXPECT_NEAR(m.flip, 0.55, 1e-7);
+  EXPECT_NEAR(m.hdrFlip, 0.65, 1e-7);
+  EXPECT_EQ(m.exposures, 3u);
+  EXPECT_EQ(m.exposuresWanted, 5u);
+  EXPECT_FLOAT_EQ(m.startExposure, -2.0f);
+  EXPECT_FLOAT_EQ(m.stopExposure, 1.5f);
+  EXPECT_FLOAT_EQ(m.medianLuminance, 0.25f);
+  EXPECT_FLOAT_EQ(m.maxLuminance, 8.0f);
+}
+
+TEST(ParseErrorMetrics, NoValidPixelGivesInfiniteMse) {
+  ErrorMetrics m = parseErrorMetrics(metricsBytes(1, 1, {-1.0f, -1.0f, 1.0f, 1.0f}));
+  EXPECT_TRUE(std::isinf(m.mse));
+  EXPECT_TRUE(std::isinf(m.relMse));
+  EXPECT_DOUBLE_EQ(m.flip, 1.0);
+}
+
+TEST(ParseErrorMetrics, ShortOrUnmeasuredBuffersAreClearErrors) {
+  EXPECT_THAT(parseError(std::vector<uint8_t>(10)), HasSubstr("shorter than the 64-byte header"));
+  EXPECT_THAT(parseError(std::vector<uint8_t>(64 + 16)), HasSubstr("no frame measured yet"));
+  std::vector<uint8_t> truncated = metricsBytes(2, 2, std::vector<float>(16, 0.0f));
+  truncated.resize(truncated.size() - 4);
+  EXPECT_THAT(parseError(truncated),
+              HasSubstr("announces 2x2 pixels (128 bytes) but the buffer has 124 bytes"));
 }
 
 }  // namespace

@@ -100,5 +100,34 @@ TEST_F(GraphCompile, TimestampsArePlausible) {
   EXPECT_GT(bestShare, 0.5);
 }
 
+TEST_F(GraphCompile, StageMarksAreTimedWithTheirPass) {
+  auto graph = makeGraph(R"({"passes": {"a": {"type": "Staged", "params": {"stages": 3}},
+    "b": {"type": "Staged", "params": {"stages": 1}}}, "outputs": ["a.out", "b.out"]})");
+  graph->execute();
+  if (device.timestampPeriodNs() == 0) GTEST_SKIP() << "no timestamps";
+  const auto& timings = graph->lastTimings();
+  ASSERT_EQ(timings.size(), 2u);
+  ASSERT_EQ(timings[0].stages.size(), 3u);
+  EXPECT_EQ(timings[0].stages[2].name, "s2");
+  ASSERT_EQ(timings[1].stages.size(), 1u);
+  for (const auto& t : timings) {
+    double sum = 0;
+    for (const StageTiming& s : t.stages) sum += s.ms;
+    EXPECT_LE(sum, t.ms * 1.0001 + 1e-6) << t.pass;
+  }
+}
+
+TEST_F(GraphCompile, StageMarksBeyondTheFrameBudgetAreDropped) {
+  // 50 + 50 marks: the second pass keeps the 14 that fit; no crash, later frames the same.
+  auto graph = makeGraph(R"({"passes": {"a": {"type": "Staged", "params": {"stages": 50}},
+    "b": {"type": "Staged", "params": {"stages": 50}}}, "outputs": ["a.out", "b.out"]})");
+  for (int f = 0; f < 2; ++f) graph->execute();
+  if (device.timestampPeriodNs() == 0) GTEST_SKIP() << "no timestamps";
+  const auto& timings = graph->lastTimings();
+  ASSERT_EQ(timings.size(), 2u);
+  EXPECT_EQ(timings[0].stages.size(), 50u);
+  EXPECT_EQ(timings[1].stages.size(), kMaxStageMarks - 50u);
+}
+
 }  // namespace
 }  // namespace guidegraph::test

@@ -273,11 +273,23 @@ TEST_F(Svgf, ResetDropsHistory) {
   frame(*graph, in);
   std::vector<float> variance = readTexture(device, graph->texture("svgf.variance"));
   EXPECT_EQ(variance[2], 1.0f);
-  std::vector<SvgfStageTiming> stages = svgfStageTimings(graph->pass("svgf"));
   if (device.timestampPeriodNs() > 0) {
+    const PassTiming* svgf = nullptr;
+    for (const PassTiming& t : graph->lastTimings()) {
+      if (t.pass == "svgf") svgf = &t;
+    }
+    ASSERT_NE(svgf, nullptr);
+    const std::vector<StageTiming>& stages = svgf->stages;
     ASSERT_EQ(stages.size(), 9u);  // pack, reproject, variance, 5 iterations, modulate
-    EXPECT_EQ(stages[3].stage, "atrous0");
-    EXPECT_EQ(stages.back().stage, "modulate");
+    EXPECT_EQ(stages[0].name, "pack");
+    EXPECT_EQ(stages[3].name, "atrous0");
+    EXPECT_EQ(stages.back().name, "modulate");
+    double sum = 0;
+    for (const StageTiming& s : stages) {
+      EXPECT_GE(s.ms, 0.0);
+      sum += s.ms;
+    }
+    EXPECT_LE(sum, svgf->ms + 1e-6);  // the stages lie within the pass
   }
 }
 

@@ -1,6 +1,7 @@
 #include "test_passes.h"
 
 #include <memory>
+#include <string>
 
 namespace guidegraph::test {
 namespace {
@@ -119,9 +120,35 @@ class BufferCounter : public RenderPass {
   std::unique_ptr<ComputeProgram> program_;
 };
 
+// Writes a constant `stages` times, marking a stage ("s0", "s1", ...) after each write.
+class Staged : public RenderPass {
+ public:
+  static ParamSchema schema() {
+    ParamSchema s;
+    s.addInt("stages", 2, 0, 200, "stage marks per frame");
+    return s;
+  }
+  void reflect(Reflection& r) const override {
+    r.addOutput("out", "constant").format(Format::RGBA32F);
+  }
+  void compile(CompileContext& ctx) override {
+    program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders, "testpasses/Const.comp");
+  }
+  void execute(ExecuteContext& ctx) override {
+    program_->setConstants(Value{1.0f});
+    program_->set("outputImage", ctx.texture("out"));
+    for (int i = 0; i < params().getInt("stages"); ++i) {
+      program_->dispatch(ctx.cmd, ctx.width, ctx.height);
+      ctx.markStage(("s" + std::to_string(i)).c_str());
+    }
+  }
+  std::unique_ptr<ComputeProgram> program_;
+};
+
 }  // namespace
 
 void registerTestPasses(PassRegistry& registry) {
+  registry.add<Staged>("Staged", "test: marks stages");
   registry.add<Const>("Const", "test: constant image");
   registry.add<Add>("Add", "test: a + b");
   registry.add<Counter>("Counter", "test: history counter");

@@ -1,6 +1,6 @@
 // Image error metrics of a test image against a reference, per frame: MSE, relMSE, LDR-FLIP
 // and HDR-FLIP (Andersson et al. 2020 and 2021), written per pixel to the `metrics` buffer,
-// whose means errorMeasureMeans() reduces on the host, and shown as a magma error map.
+// whose means parseErrorMetrics() reduces on the host, and shown as a magma error map.
 //
 // FLIP runs as separable filters: a horizontal dispatch (row tiles converted to YCxCz once in
 // shared memory) and a vertical one that also computes the per-pixel error. LDR-FLIP is one
@@ -124,7 +124,7 @@ class ErrorMeasure : public RenderPass {
         .format(Format::RGBA8Unorm);
     r.addOutputBuffer("metrics",
                       "64-byte header, then per pixel: squared error, relative squared error, "
-                      "LDR-FLIP, HDR-FLIP (floats; read with errorMeasureMeans)")
+                      "LDR-FLIP, HDR-FLIP (floats; read with parseErrorMetrics)")
         .bytesPerPixel(16)
         .bytes(sizeof(MetricsHeader));
     r.addInternalBuffer("scratch", "median-luminance radix selection").bytes(kScratchBytes);
@@ -310,23 +310,33 @@ double ErrorMetrics::value(const std::string& metric) const {
   throw Error("unknown metric '" + metric + "'; expected flip, hdrflip, relmse or mse");
 }
 
-ErrorMetrics errorMeasureMeans(Device& device, Graph& graph, const std::string& passName) {
-  Buffer& metrics = graph.buffer(passName + ".metrics");
-  std::vector<uint8_t> bytes = readBufferBytes(device, metrics);
+ErrorMetrics parseErrorMetrics(std::span<const uint8_t> bytes) {
   MetricsHeader header;
+  if (bytes.size() < sizeof(header)) {
+    throw Error("ErrorMeasure metrics: " + std::to_string(bytes.size()) +
+                " bytes, shorter than the " + std::to_string(sizeof(header)) + "-byte header");
+  }
   std::memcpy(&header, bytes.data(), sizeof(header));
   uint64_t pixels = uint64_t(header.width) * header.height;
-  if (pixels == 0 || sizeof(header) + 16 * pixels > metrics.size) {
-    throw Error(passName + ".metrics: no frame measured yet (execute the graph first)");
+  if (pixels == 0) {
+    throw Error("ErrorMeasure metrics: no frame measured yet (execute the graph first)");
   }
-  const float* values = reinterpret_cast<const float*>(bytes.data() + sizeof(header));
+  if (sizeof(header) + 16 * pixels > bytes.size()) {
+    throw Error("ErrorMeasure metrics: the header announces " + std::to_string(header.width) + "x" +
+                std::to_string(header.height) + " pixels (" +
+                std::to_string(sizeof(header) + 16 * pixels) + " bytes) but the buffer has " +
+                std::to_string(bytes.size()) + " bytes");
+  }
+  // Copied out rather than cast: the span need not be aligned for floats.
+  std::vector<float> values(4 * pixels);
+  std::memcpy(values.data(), bytes.data() + sizeof(header), values.size() * sizeof(float));
 
   ErrorMetrics m;
   m.pixels = pixels;
   double se = 0, relSe = 0, flip = 0, hdrFlip = 0;
   uint64_t valid = 0;
   for (uint64_t i = 0; i < pixels; ++i) {
-    const float* v = values + 4 * i;
+    const float* v = values.data() + 4 * i;
     if (v[0] >= 0.0f) {  // -1 marks pixels with a non-finite input
       se += v[0];
       relSe += v[1];
@@ -353,7 +363,7 @@ ErrorMetrics errorMeasureMeans(Device& device, Graph& graph, const std::string& 
 void registerErrorMeasure(PassRegistry& registry) {
   registry.add<ErrorMeasure>("ErrorMeasure",
                              "Error metrics of a test image against a reference: MSE, relMSE, "
-                             "LDR-FLIP and HDR-FLIP per pixel (means via errorMeasureMeans), "
+                             "LDR-FLIP and HDR-FLIP per pixel (means via parseErrorMetrics), "
                              "and a magma error map of the chosen one.");
 }
 

@@ -3,19 +3,18 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
 namespace guidegraph {
 
-class Device;
-class Graph;
 class PassRegistry;
 
 void registerErrorMeasure(PassRegistry& registry);
 
 // Means over the frame of an ErrorMeasure pass, reduced on the host in double precision from
-// the per-pixel errors in its `metrics` buffer.
+// the per-pixel errors in its `metrics` buffer (see parseErrorMetrics).
 //   mse     = mean over valid pixels and RGB channels of (t - r)^2
 //   relMse  = mean over valid pixels and RGB channels of (t - r)^2 / (r^2 + relMseEpsilon)
 //   flip    = mean LDR-FLIP (inputs clamped to [0, 1]) over all pixels
@@ -42,9 +41,14 @@ struct ErrorMetrics {
   double value(const std::string& metric) const;
 };
 
-// Reads the metrics of pass `passName` written by the graph's last executed frame. The pass's
-// `metrics` buffer must be a graph output (else the pass may be culled).
-ErrorMetrics errorMeasureMeans(Device& device, Graph& graph, const std::string& passName);
+// The means from the bytes of an ErrorMeasure pass's `metrics` buffer, e.g.
+//   parseErrorMetrics(readBufferBytes(device, graph.buffer("measure.metrics")))
+// The buffer must be a graph output (else the pass may be culled). Its byte layout (a 64-byte
+// header, then 4 floats per pixel) is described once, in error_measure.glsl (MetricsHeader);
+// ErrorMeasure.cpp mirrors the header with a size check.
+// Throws guidegraph::Error when the bytes are shorter than the header, the header's size is 0
+// (no frame measured yet) or the pixels it announces do not fit.
+ErrorMetrics parseErrorMetrics(std::span<const uint8_t> bytes);
 
 // FLIP's separable filters for a viewing distance in pixels per degree.
 struct FlipFilters {

@@ -1,6 +1,7 @@
-// An image file as a graph source: the host names the file with setImageLoaderFile(); the
-// pass keeps the decoded pixels in a host-visible buffer and copies them into its output
-// each frame (the output may be a transient, aliased texture).
+// An image file as a graph source: its `file` parameter names it (graph JSON, --param or
+// Graph::setParam). The pass loads it at compile, and again at execute when the parameter has
+// changed since; it keeps the decoded pixels in a host-visible buffer and copies them into
+// its output each frame (the output may be a transient, aliased texture).
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -47,12 +48,15 @@ std::vector<float> toLinearRgba(const Image& image, bool linear) {
   return rgba;
 }
 
-}  // namespace
-
-// Not in the anonymous namespace: setImageLoaderFile finds it with dynamic_cast.
 class ImageLoader : public RenderPass {
  public:
-  static ParamSchema schema() { return {}; }
+  static ParamSchema schema() {
+    ParamSchema s;
+    s.addPath("file", "",
+              "the image: EXR, HDR, PFM as linear RGB, other formats (PNG, JPEG, ...) "
+              "sRGB-decoded; one channel is grey, a missing alpha 1; the graph's size");
+    return s;
+  }
 
   void reflect(Reflection& r) const override {
     r.addOutput("color", "the image, linear RGB (alpha as stored, else 1)").format(Format::RGBA32F);
@@ -65,13 +69,20 @@ class ImageLoader : public RenderPass {
     program_ = std::make_unique<ComputeProgram>(ctx.device, ctx.shaders,
                                                 "ImageLoader/ImageLoader.comp", ctx.defines);
     pixels_.reset();
-    if (!file_.empty()) load();
+    previous_.reset();
+    loaded_.clear();
+    // Loaded now, so a missing or mis-sized file fails when the graph is built.
+    std::string file = params().getString("file");
+    if (!file.empty()) load(file);
   }
 
   void execute(ExecuteContext& ctx) override {
-    if (!pixels_) {
-      throw Error(name() + ": no image file set (the host calls setImageLoaderFile)");
+    std::string file = params().getString("file");
+    if (file.empty()) {
+      throw Error("ImageLoader '" + name() +
+                  "': parameter 'file' is not set (set it in the graph or with setParam)");
     }
+    if (file != loaded_) load(file);  // changed by Graph::setParam since the last frame
     program_->setConstant("width", ctx.width);
     program_->setConstant("height", ctx.height);
     program_->set("pixels", pixels_->buffer());
@@ -79,46 +90,44 @@ class ImageLoader : public RenderPass {
     program_->dispatch(ctx.cmd, ctx.width, ctx.height);
   }
 
-  void setFile(std::filesystem::path file) {
-    file_ = std::move(file);
-    if (device_) load();  // compiled already: load now so errors surface at the call
-  }
-
  private:
-  void load() {
-    Image image = loadImage(file_);  // throws naming the file when missing or unreadable
+  void load(const std::string& file) {
+    std::string where = "ImageLoader '" + name() + "': parameter 'file': ";
+    Image image;
+    try {
+      image = loadImage(file);
+    } catch (const Error& e) {
+      throw Error(where + e.what());  // loadImage names the file and what is wrong
+    }
     if (image.width != width_ || image.height != height_) {
-      throw Error(file_.string() + ": image is " + std::to_string(image.width) + "x" +
-                  std::to_string(image.height) + " but graph pass '" + name() + "' runs at " +
+      throw Error(where + file + ": image is " + std::to_string(image.width) + "x" +
+                  std::to_string(image.height) + " but the graph runs at " +
                   std::to_string(width_) + "x" + std::to_string(height_));
     }
-    std::vector<float> rgba = toLinearRgba(image, storesLinear(file_));
-    pixels_ =
+    std::vector<float> rgba = toLinearRgba(image, storesLinear(file));
+    auto pixels =
         std::make_unique<HostBuffer>(*device_, rgba.size() * sizeof(float), name() + ".pixels");
-    pixels_->write(std::span<const float>(rgba));
+    pixels->write(std::span<const float>(rgba));
+    // A frame still in flight may read the buffer being replaced: it is kept until the next
+    // reload, by which time that frame has finished.
+    previous_ = std::move(pixels_);
+    pixels_ = std::move(pixels);
+    loaded_ = file;
   }
 
-  std::filesystem::path file_;
   Device* device_ = nullptr;
   uint32_t width_ = 0, height_ = 0;
-  std::unique_ptr<HostBuffer> pixels_;
+  std::string loaded_;  // the file pixels_ holds
+  std::unique_ptr<HostBuffer> pixels_, previous_;
   std::unique_ptr<ComputeProgram> program_;
 };
 
-void setImageLoaderFile(RenderPass& pass, std::filesystem::path file) {
-  auto* loader = dynamic_cast<ImageLoader*>(&pass);
-  if (!loader) {
-    throw Error("pass '" + pass.name() + "' is a " + pass.type() +
-                ", not an ImageLoader; cannot set its file to " + file.string());
-  }
-  loader->setFile(std::move(file));
-}
+}  // namespace
 
 void registerImageLoader(PassRegistry& registry) {
   registry.add<ImageLoader>("ImageLoader",
                             "An image file (EXR linear; PNG/JPEG sRGB-decoded) as an rgba32f "
-                            "source of the graph's size; the host sets the file with "
-                            "setImageLoaderFile().");
+                            "source of the graph's size, read from its `file` parameter.");
 }
 
 }  // namespace guidegraph

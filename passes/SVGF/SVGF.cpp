@@ -47,8 +47,6 @@ class SVGF : public RenderPass {
     return s;
   }
 
-  ~SVGF() override { destroyQueries(); }
-
   void reflect(Reflection& r) const override {
     r.addInput("diffuseIllumination", "diffuse lighting divided by diffuseAlbedo")
         .format(Format::RGBA32F);
@@ -99,7 +97,6 @@ class SVGF : public RenderPass {
   }
 
   void compile(CompileContext& ctx) override {
-    device_ = &ctx.device;
     auto program = [&](const char* file, const char* define) {
       ShaderDefines d = ctx.defines;
       if (define) d[define] = "1";
@@ -115,19 +112,6 @@ class SVGF : public RenderPass {
     atrousFeedback_ = program("SvgfAtrous.comp", "FEEDBACK");
     modulate_ = program("SvgfModulate.comp", nullptr);
 
-    destroyQueries();
-    uint32_t iterations = uint32_t(params().getInt("iterations"));
-    stageNames_ = {"pack", "reproject", "variance"};
-    for (uint32_t i = 0; i < iterations; ++i) stageNames_.push_back("atrous" + std::to_string(i));
-    stageNames_.push_back("modulate");
-    if (ctx.device.timestampPeriodNs() > 0) {
-      VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
-      info.queryType = VK_QUERY_TYPE_TIMESTAMP;
-      info.queryCount = uint32_t(stageNames_.size() + 1);
-      vkCheck(vkCreateQueryPool(ctx.device.handle(), &info, nullptr, &queries_),
-              "vkCreateQueryPool");
-    }
-    stampsWritten_ = false;
     historyValid_ = false;
     parity_ = 0;
   }
@@ -146,12 +130,6 @@ class SVGF : public RenderPass {
     Texture* ping[2] = {&ctx.texture("diffuseA"), &ctx.texture("specularA")};
     Texture* pong[2] = {&ctx.texture("diffuseB"), &ctx.texture("specularB")};
 
-    uint32_t stamp = 0;
-    if (queries_) {
-      vkCmdResetQueryPool(ctx.cmd, queries_, 0, uint32_t(stageNames_.size() + 1));
-      writeStamp(ctx, stamp++);
-    }
-
     for (ComputeProgram* p :
          {pack_.get(), reproject_.get(), variance_.get(), varianceFeedback_.get(), atrous_.get(),
           atrousFeedback_.get(), modulate_.get()}) {
@@ -160,7 +138,7 @@ class SVGF : public RenderPass {
     }
     pack_->set("packedOut", surface);
     pack_->dispatch(ctx.cmd, w, h);
-    writeStamp(ctx, stamp++);
+    ctx.markStage("pack");
 
     // The shaders' push constants carry the parameters' names (alphaColor, phiColor, ...).
     reproject_->setConstant("maxHistory", kMaxHistory);
@@ -174,7 +152,7 @@ class SVGF : public RenderPass {
     reproject_->set("momentsOut", momentsCur);
     reproject_->set("lengthOut", lengthCur);
     reproject_->dispatch(ctx.cmd, w, h);
-    writeStamp(ctx, stamp++);
+    ctx.markStage("reproject");
 
     ComputeProgram& variance = feedbackTap == 0 ? *varianceFeedback_ : *variance_;
     variance.setConstant("minHistory", kMinTemporalHistory);
@@ -186,7 +164,7 @@ class SVGF : public RenderPass {
     variance.set("diffuseOut", *pong[0]);
     variance.set("specularOut", *pong[1]);
     variance.dispatch(ctx.cmd, w, h);
-    writeStamp(ctx, stamp++);
+    ctx.markStage("variance");
     std::swap(ping, pong);  // ping: the latest result
 
     for (uint32_t i = 0; i < iterations; ++i) {
@@ -199,7 +177,7 @@ class SVGF : public RenderPass {
       atrous.set("diffuseOut", *pong[0]);
       atrous.set("specularOut", *pong[1]);
       atrous.dispatch(ctx.cmd, w, h);
-      writeStamp(ctx, stamp++);
+      ctx.markStage(("atrous" + std::to_string(i)).c_str());
       std::swap(ping, pong);
     }
 
@@ -207,55 +185,20 @@ class SVGF : public RenderPass {
     modulate_->set("specularIn", *ping[1]);
     modulate_->set("historyLength", lengthCur);
     modulate_->dispatch(ctx.cmd, w, h);
-    writeStamp(ctx, stamp++);
+    ctx.markStage("modulate");
 
-    stampsWritten_ = queries_ != VK_NULL_HANDLE;
     historyValid_ = true;
     parity_ = 1 - parity_;
   }
 
-  std::vector<SvgfStageTiming> stageTimings() const {
-    std::vector<SvgfStageTiming> out;
-    if (!stampsWritten_ || !device_) return out;
-    std::vector<uint64_t> stamps(stageNames_.size() + 1);
-    vkCheck(vkGetQueryPoolResults(device_->handle(), queries_, 0, uint32_t(stamps.size()),
-                                  stamps.size() * sizeof(uint64_t), stamps.data(), sizeof(uint64_t),
-                                  VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT),
-            "vkGetQueryPoolResults");
-    double toMs = device_->timestampPeriodNs() * 1e-6;
-    for (size_t i = 0; i < stageNames_.size(); ++i)
-      out.push_back({stageNames_[i], double(stamps[i + 1] - stamps[i]) * toMs});
-    return out;
-  }
-
  private:
-  void writeStamp(ExecuteContext& ctx, uint32_t index) {
-    if (!queries_) return;
-    vkCmdWriteTimestamp2(ctx.cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, queries_, index);
-  }
-
-  void destroyQueries() {
-    if (queries_ && device_) vkDestroyQueryPool(device_->handle(), queries_, nullptr);
-    queries_ = VK_NULL_HANDLE;
-  }
-
-  Device* device_ = nullptr;
   bool historyValid_ = false;
-  bool stampsWritten_ = false;
   uint32_t parity_ = 0;
-  VkQueryPool queries_ = VK_NULL_HANDLE;
-  std::vector<std::string> stageNames_;
   std::unique_ptr<ComputeProgram> pack_, reproject_, variance_, varianceFeedback_, atrous_,
       atrousFeedback_, modulate_;
 };
 
 }  // namespace
-
-std::vector<SvgfStageTiming> svgfStageTimings(RenderPass& pass) {
-  auto* svgf = dynamic_cast<SVGF*>(&pass);
-  if (!svgf) throw Error("pass '" + pass.name() + "' is " + pass.type() + ", not SVGF");
-  return svgf->stageTimings();
-}
 
 void registerSVGF(PassRegistry& registry) {
   registry.add<SVGF>("SVGF",

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <sstream>
 
 #include "graph_impl.h"
@@ -212,6 +213,10 @@ bool Graph::setParam(const std::string& passName, const std::string& param, cons
   if (!problem.empty()) throw Error(where + problem);
   Json stored = value;
   if (declared->type == ParamType::Int) stored = int(value.get<double>());
+  // The host's relative path is relative to its working directory, not to the graph file:
+  // stored absolute so a rebuild (resize, a recompiling parameter) reads the same file.
+  if (declared->type == ParamType::Path && !value.get_ref<const std::string&>().empty())
+    stored = std::filesystem::absolute(value.get<std::string>()).lexically_normal().string();
   Json previous = it->params.contains(param) ? it->params[param] : Json();
   it->params[param] = stored;
   if (!declared->recompiles) {

@@ -319,9 +319,10 @@ void Graph::Impl::compilePasses() {
   if (!order.empty() && device.timestampPeriodNs() > 0) {
     VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
     info.queryType = VK_QUERY_TYPE_TIMESTAMP;
-    info.queryCount = uint32_t(order.size() * 2);
+    info.queryCount = uint32_t(order.size() * 2) + kMaxStageMarks;
     queryPools.resize(device.framesInFlight());
     queryPending.assign(queryPools.size(), false);
+    stageMarks.assign(queryPools.size(), {});
     for (VkQueryPool& pool : queryPools) {
       vkCheck(vkCreateQueryPool(device.handle(), &info, nullptr, &pool), "vkCreateQueryPool");
     }

@@ -234,13 +234,56 @@ void GraphDesc::addImport(const Import& import) {
   imports.push_back(std::move(copy));
 }
 
-void GraphDesc::addEdge(const std::string& from, const std::string& to) {
-  std::string path = "edges[" + std::to_string(edges.size()) + "]";
-  Edge edge;
-  std::tie(edge.fromPass, edge.fromPort) = splitEndpoint(file, path + "[0]", Json(from));
-  std::tie(edge.toPass, edge.toPort) = splitEndpoint(file, path + "[1]", Json(to));
+void GraphDesc::addPass(const std::string& name, const std::string& type, Json params) {
+  std::string where = file.empty() ? "<graph>" : file;
+  std::string path = "passes." + name;
+  if (!isIdentifier(name))
+    fail(where, path, "pass names must be identifiers ([A-Za-z_][A-Za-z0-9_]*)");
+  if (name == kImportsPass)
+    fail(where, path, "'imports' is reserved: edges name imported resources \"imports.<name>\"");
+  if (findPass(name)) fail(where, path, "duplicate pass name (each pass is declared once)");
+  if (type.empty()) fail(where, path + ".type", "missing (expected a pass type name)");
+  if (!params.is_object())
+    fail(where, path + ".params", "expected an object, got " + describe(params));
+  passes.push_back({name, type, std::move(params), path});
+}
+
+const GraphDesc::Pass* GraphDesc::findPass(const std::string& name) const {
+  for (const Pass& p : passes) {
+    if (p.name == name) return &p;
+  }
+  return nullptr;
+}
+
+namespace {
+
+GraphDesc::Edge makeEdge(const std::string& file, const std::string& path, const std::string& from,
+                         const std::string& to) {
+  std::string where = file.empty() ? "<graph>" : file;
+  GraphDesc::Edge edge;
+  std::tie(edge.fromPass, edge.fromPort) = splitEndpoint(where, path + "[0]", Json(from));
+  std::tie(edge.toPass, edge.toPort) = splitEndpoint(where, path + "[1]", Json(to));
   edge.path = path;
-  edges.push_back(edge);
+  return edge;
+}
+
+}  // namespace
+
+void GraphDesc::addEdge(const std::string& from, const std::string& to) {
+  edges.push_back(makeEdge(file, "edges[" + std::to_string(edges.size()) + "]", from, to));
+}
+
+void GraphDesc::addHistoryEdge(const std::string& from, const std::string& to) {
+  history.push_back(makeEdge(file, "history[" + std::to_string(history.size()) + "]", from, to));
+}
+
+void GraphDesc::markOutput(const std::string& resource) {
+  std::string path = "outputs[" + std::to_string(outputs.size()) + "]";
+  auto [pass, port] = splitEndpoint(file.empty() ? "<graph>" : file, path, Json(resource));
+  for (const Output& o : outputs) {
+    if (o.pass == pass && o.port == port) return;
+  }
+  outputs.push_back({pass, port, path});
 }
 
 void GraphDesc::replacePassWithImports(const std::string& pass,

@@ -1,6 +1,7 @@
 // Executing a compiled graph: per frame, the frame data, each pass between automatic
 // barriers, history copies, exit states for imports, and timestamp readback.
 #include <cmath>
+#include <cstdio>
 
 #include "graph_impl.h"
 #include "guidegraph/device.h"
@@ -82,8 +83,9 @@ void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame, FrameStart st
   if (!g.queryPools.empty()) {
     g.lastQuerySlot = size_t(g.recorded % g.queryPools.size());
     queries = g.queryPools[g.lastQuerySlot];
-    vkCmdResetQueryPool(cmd, queries, 0, uint32_t(g.order.size() * 2));
+    vkCmdResetQueryPool(cmd, queries, 0, uint32_t(g.order.size() * 2) + kMaxStageMarks);
     g.queryPending[g.lastQuerySlot] = true;
+    g.stageMarks[g.lastQuerySlot].clear();
   }
   ++g.recorded;
   bool firstFrame = !g.historyValid;
@@ -177,6 +179,23 @@ void Graph::Impl::recordFrame(VkCommandBuffer cmd, uint64_t frame, FrameStart st
     if (queries) {
       vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, queries,
                            uint32_t(2 * position));
+      std::vector<StageMark>* marks = &g.stageMarks[g.lastQuerySlot];
+      ctx.markStage_ = [&g, marks, cmd, queries, position](const char* name) {
+        if (marks->size() >= kMaxStageMarks) {
+          if (!g.stageMarksDropped) {
+            std::fprintf(stderr,
+                         "guidegraph: warning: %s: more than %u stage marks in one frame; "
+                         "pass '%s' and later ones lose their stage '%s' and beyond\n",
+                         g.file.c_str(), kMaxStageMarks,
+                         g.nodes[g.order[position]].desc.name.c_str(), name);
+          }
+          g.stageMarksDropped = true;
+          return;
+        }
+        vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, queries,
+                             uint32_t(2 * g.order.size() + marks->size()));
+        marks->push_back({position, name});
+      };
     }
     n.pass->execute(ctx);
     if (queries) {
@@ -250,7 +269,8 @@ void Graph::readTimings(bool wait) {
   }
   size_t slot = g.lastQuerySlot;
   if (!g.queryPending[slot]) return;
-  std::vector<uint64_t> stamps(g.order.size() * 2);
+  const std::vector<Impl::StageMark>& marks = g.stageMarks[slot];
+  std::vector<uint64_t> stamps(g.order.size() * 2 + marks.size());
   VkResult result =
       vkGetQueryPoolResults(g.device.handle(), g.queryPools[slot], 0, uint32_t(stamps.size()),
                             stamps.size() * sizeof(uint64_t), stamps.data(), sizeof(uint64_t),
@@ -262,9 +282,18 @@ void Graph::readTimings(bool wait) {
   double toMs = g.device.timestampPeriodNs() * 1e-6;
   for (size_t i = 0; i < g.order.size(); ++i) {
     timings_.push_back(
-        {g.nodes[g.order[i]].desc.name, double(stamps[2 * i + 1] - stamps[2 * i]) * toMs});
+        {g.nodes[g.order[i]].desc.name, double(stamps[2 * i + 1] - stamps[2 * i]) * toMs, {}});
   }
-  frameMs_ = double(stamps.back() - stamps.front()) * toMs;
+  // Each stage runs from the previous mark of its pass, or from the pass's start.
+  std::vector<uint64_t> stageStart(g.order.size());
+  for (size_t i = 0; i < g.order.size(); ++i) stageStart[i] = stamps[2 * i];
+  for (size_t m = 0; m < marks.size(); ++m) {
+    uint64_t stamp = stamps[2 * g.order.size() + m];
+    size_t p = marks[m].position;
+    timings_[p].stages.push_back({marks[m].name, double(stamp - stageStart[p]) * toMs});
+    stageStart[p] = stamp;
+  }
+  frameMs_ = double(stamps[2 * g.order.size() - 1] - stamps.front()) * toMs;
 }
 
 void Graph::record(VkCommandBuffer cmd, FrameStart start) {

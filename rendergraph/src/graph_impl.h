@@ -71,9 +71,17 @@ struct Graph::Impl {
   };
   std::vector<Slot> slots;
   // One timestamp pool per frame in flight; `pending`: written by a frame not yet read back.
+  // Queries 2p, 2p + 1: the start and end of the pass at position p; then up to
+  // kMaxStageMarks stage marks, listed per pool in `stageMarks` in the order written.
   std::vector<VkQueryPool> queryPools;
   std::vector<bool> queryPending;
-  uint64_t recorded = 0;  // frames recorded since compile, picks the query pool
+  struct StageMark {
+    size_t position;  // of the pass that marked it
+    std::string name;
+  };
+  std::vector<std::vector<StageMark>> stageMarks;
+  bool stageMarksDropped = false;  // warned once
+  uint64_t recorded = 0;           // frames recorded since compile, picks the query pool
   size_t lastQuerySlot = 0;
   // Per import of the desc: the resource it backs (-1: unused by live passes), the usage its
   // ports need, and what the host bound.

@@ -1,6 +1,7 @@
 // Graph compilation, first phase: the passes of a GraphDesc instantiated and reflected, every
 // edge checked against their ports, passes that feed no output culled, the rest ordered.
 #include <algorithm>
+#include <filesystem>
 #include <map>
 #include <sstream>
 
@@ -43,6 +44,25 @@ const PortDesc& Graph::Impl::port(Node& n, const std::string& portName, PortDire
   return *p;
 }
 
+namespace {
+
+// Relative Path parameters of a graph file name files beside it, so a graph and its images
+// move together; a GraphDesc without a file leaves them relative to the working directory.
+Json resolvePaths(const ParamSchema& schema, const Json& params, const std::string& graphFile) {
+  if (graphFile.empty()) return params;
+  Json resolved = params;
+  for (auto it = resolved.begin(); it != resolved.end(); ++it) {
+    const ParamDesc* d = schema.find(it.key());
+    if (!d || d->type != ParamType::Path || it->get_ref<const std::string&>().empty()) continue;
+    std::filesystem::path path = it->get<std::string>();
+    if (path.is_relative())
+      *it = (std::filesystem::path(graphFile).parent_path() / path).lexically_normal().string();
+  }
+  return resolved;
+}
+
+}  // namespace
+
 void Graph::Impl::build(const GraphDesc& desc) {
   for (const GraphDesc::Pass& p : desc.passes) {
     if (!registry.find(p.type) && !registry.tryLoadPluginFor(p.type)) {
@@ -59,7 +79,7 @@ void Graph::Impl::build(const GraphDesc& desc) {
     }
     Node n;
     n.desc = p;
-    n.pass = registry.create(p.type, p.name, p.params);
+    n.pass = registry.create(p.type, p.name, resolvePaths(schema, p.params, desc.file));
     n.pass->reflect(n.reflection);
     for (const PortDesc& port : n.reflection.ports()) {
       if (port.direction != PortDirection::Input && port.kind == ResourceKind::Texture &&

@@ -18,6 +18,8 @@ std::string_view paramTypeName(ParamType type) {
       return "float";
     case ParamType::Choice:
       return "choice";
+    case ParamType::Path:
+      return "path";
   }
   return "?";
 }
@@ -74,6 +76,12 @@ ParamDesc& ParamSchema::addChoice(std::string name, std::string defaultValue,
   return params_.back();
 }
 
+ParamDesc& ParamSchema::addPath(std::string name, std::string defaultValue, std::string doc) {
+  params_.push_back(
+      {std::move(name), ParamType::Path, std::move(defaultValue), {}, {}, {}, std::move(doc)});
+  return params_.back();
+}
+
 const ParamDesc* ParamSchema::find(const std::string& name) const {
   for (const auto& p : params_) {
     if (p.name == name) return &p;
@@ -124,13 +132,24 @@ std::string ParamSchema::check(const std::string& name, const Json& value) const
         if (c == value.get<std::string>()) return "";
       }
       return "expected one of " + joinChoices(p->choices) + ", got " + got;
+    case ParamType::Path: {
+      if (!value.is_string()) return "expected a file path (a string), got " + got;
+      const std::string& path = value.get_ref<const std::string&>();
+      // Bounded so a graph file cannot make the runtime build huge strings; NUL would cut the
+      // name short in every system call.
+      if (path.size() > kMaxPathParamBytes)
+        return "expected a file path of at most " + std::to_string(kMaxPathParamBytes) +
+               " bytes, got " + std::to_string(path.size()) + " bytes";
+      if (path.find('\0') != std::string::npos) return "a file path cannot contain a NUL character";
+      return "";
+    }
   }
   return "";
 }
 
 Json ParamSchema::parseText(const std::string& name, const std::string& text) const {
   const ParamDesc* p = find(name);
-  if (!p || p->type == ParamType::Choice) return text;
+  if (!p || p->type == ParamType::Choice || p->type == ParamType::Path) return text;
   if (p->type == ParamType::Bool) {
     if (text == "true" || text == "1" || text == "on") return true;
     if (text == "false" || text == "0" || text == "off") return false;

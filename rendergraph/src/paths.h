@@ -4,14 +4,14 @@
 #include <filesystem>
 #include <vector>
 
+#include "guidegraph/folders.h"  // executableDir, defaultCacheDir
+
 namespace guidegraph {
 
-std::filesystem::path executableDir();
 // The folder of the loaded libguidegraph.so (empty if unknown).
 std::filesystem::path libraryDir();
 // <libdir>/guidegraph/plugins of an installed tree, where it exists.
 std::vector<std::filesystem::path> installedPluginFolders();
 std::vector<std::filesystem::path> defaultShaderRoots();
-std::filesystem::path defaultCacheDir();
 
 }  // namespace guidegraph

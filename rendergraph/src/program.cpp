@@ -339,6 +339,8 @@ void ShaderProgram::setConstants(const Params& params) {
         setConstant(m.name, double(c - d->choices.begin()));
         break;
       }
+      case ParamType::Path:
+        break;  // a file name is no shader constant
     }
   }
 }

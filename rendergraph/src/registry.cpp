@@ -160,6 +160,8 @@ std::string rangeText(const ParamDesc& p) {
       for (const auto& c : p.choices) out += (out.empty() ? "`" : ", `") + c + "`";
       return out;
     }
+    case ParamType::Path:
+      return "file path (relative: to the graph file's folder)";
   }
   return "";
 }
@@ -220,6 +222,10 @@ Json paramJsonSchema(const ParamDesc& p) {
       break;
     case ParamType::Choice:
       s["enum"] = p.choices;
+      break;
+    case ParamType::Path:
+      s["type"] = "string";
+      s["maxLength"] = kMaxPathParamBytes;
       break;
   }
   s["default"] = p.defaultValue;

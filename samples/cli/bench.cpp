@@ -83,16 +83,6 @@ RayRates measureRays(Device& device, ShaderLibrary& shaders, GpuScene& scene, ui
   return {double(w) * h / (median(camera) * 1e-3), double(origins) / (median(incoherent) * 1e-3)};
 }
 
-std::vector<std::string> split(const std::string& s) {
-  std::vector<std::string> out;
-  std::stringstream in(s);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
 }  // namespace
 
 FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& shaders,
@@ -125,7 +115,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   auto shaders = ShaderLibrary::createDefault();
   GraphDesc graph = GraphDesc::load(graphsDir() + "/pt.json");
   GraphDesc guided = GraphDesc::load(graphsDir() + "/pg.json");
-  std::vector<std::string> sizes = split(options.sizes);
+  std::vector<std::string> sizes = splitList(options.sizes);
 
   std::ostringstream md, csv;
   md << "# Unguided path tracer: cost per scene\n\n"
@@ -146,7 +136,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   rays << "| scene | triangles | BVH build ms | camera Mrays/s | incoherent Mrays/s "
           "|\n|---|---|---|---|---|\n";
 
-  for (const std::string& name : split(options.scenes)) {
+  for (const std::string& name : splitList(options.scenes)) {
     std::filesystem::path file = std::filesystem::path(options.sceneDir) / (name + ".scene.json");
     auto scene = std::make_shared<const Scene>(loadScene(file));
     GpuScene gpu(device, scene);
@@ -155,10 +145,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
          << " | " << r.cameraRaysPerSecond * 1e-6 << " | " << r.incoherentRaysPerSecond * 1e-6
          << " |\n";
     for (const std::string& size : sizes) {
-      unsigned w = 0, h = 0;
-      if (std::sscanf(size.c_str(), "%ux%u", &w, &h) != 2 || !w || !h) {
-        throw Error("--sizes '" + size + "': expected WxH");
-      }
+      auto [w, h] = parseSize(size, "--sizes");
       FrameTiming t = measureGraph(device, registry, *shaders, gpu, graph, w, h, options.warmup,
                                    options.frames);
       auto pass = [&](const std::string& n) {

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <numeric>
 #include <set>
+#include <sstream>
 
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
@@ -22,16 +23,6 @@
 
 namespace guidegraph::cli {
 namespace {
-
-std::pair<uint32_t, uint32_t> parseSize(const std::string& text) {
-  unsigned w = 0, h = 0;
-  char extra = 0;
-  if (std::sscanf(text.c_str(), "%ux%u%c", &w, &h, &extra) != 2 || w == 0 || h == 0 || w > 16384 ||
-      h > 16384) {
-    throw Error("--size '" + text + "': expected WxH with both in [1, 16384], e.g. 320x180");
-  }
-  return {w, h};
-}
 
 // Saves one marked output of the last frame into `dir` and returns the file's name: a texture
 // as <pass>.<port>[.<frame>].png (rgba8) or .exr, a buffer as its raw bytes in .bin.
@@ -50,6 +41,26 @@ std::string saveOutput(Device& device, Graph& graph, const std::string& output, 
 }
 
 }  // namespace
+
+std::pair<uint32_t, uint32_t> parseSize(const std::string& text, const std::string& what) {
+  unsigned w = 0, h = 0;
+  char extra = 0;
+  if (std::sscanf(text.c_str(), "%ux%u%c", &w, &h, &extra) != 2 || w == 0 || h == 0 || w > 16384 ||
+      h > 16384) {
+    throw Error(what + " '" + text + "': expected WxH with both in [1, 16384], e.g. 320x180");
+  }
+  return {w, h};
+}
+
+std::vector<std::string> splitList(const std::string& text) {
+  std::vector<std::string> items;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) items.push_back(item);
+  }
+  return items;
+}
 
 void loadPlugins(PassRegistry& registry, const CommonOptions& common) {
   for (const auto& dir : common.pluginDirs) {
@@ -106,33 +117,6 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-std::filesystem::path executableDir() {
-  std::error_code ec;
-  return std::filesystem::read_symlink("/proc/self/exe", ec).parent_path();
-}
-
-std::string graphsDir() {
-  std::filesystem::path installed = executableDir() / ".." / "share" / "guidegraph" / "graphs";
-  if (std::filesystem::is_directory(installed)) return installed.lexically_normal().string();
-  return GUIDEGRAPH_SOURCE_GRAPH_DIR;
-}
-
-std::string venvPython() {
-  return (std::filesystem::path(graphsDir()) / ".." / ".venv" / "bin" / "python").string();
-}
-
-std::string scriptPath(const std::string& name) {
-  return (std::filesystem::path(graphsDir()) / ".." / "scripts" / name).string();
-}
-
-std::string passesDir() {
-  std::filesystem::path installed = executableDir() / ".." / "share" / "guidegraph" / "shaders";
-  if (std::filesystem::is_directory(installed)) return installed.lexically_normal().string();
-  return (std::filesystem::path(GUIDEGRAPH_SOURCE_GRAPH_DIR) / ".." / "passes")
-      .lexically_normal()
-      .string();
 }
 
 namespace {

@@ -4,7 +4,10 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "paths.h"
 
 namespace guidegraph::cli {
 
@@ -54,6 +57,12 @@ int reportValidation(const Device& device);
 // Applies "pass.name=value" overrides, typed by each pass's parameter schema.
 void applyParams(GraphDesc& desc, const std::vector<std::string>& params, PassRegistry& registry);
 
+// "WxH" with both in [1, 16384]; errors start with `what` (the option or field).
+std::pair<uint32_t, uint32_t> parseSize(const std::string& text,
+                                        const std::string& what = "--size");
+// A comma-separated list, empty items dropped ("a,,b" is a, b).
+std::vector<std::string> splitList(const std::string& text);
+
 // Median of timings (0 for none): what every reported time is.
 double median(std::vector<double> values);
 
@@ -62,16 +71,6 @@ double median(std::vector<double> values);
 inline bool isBenchPass(const std::string& name) {
   return name.rfind("bench", 0) == 0;
 }
-
-// The folder of the running executable (/proc/self/exe).
-std::filesystem::path executableDir();
-// The folder of the shipped graphs (source tree or installed share folder).
-std::string graphsDir();
-// The shader sources (passes/), part of reference cache keys.
-std::string passesDir();
-// The project's Python (.venv, scripts/setup-python.sh) and its plotting scripts (scripts/).
-std::string venvPython();
-std::string scriptPath(const std::string& name);
 
 int benchQuality(const CommonOptions& common, const std::string& specFile,
                  const std::string& outDir);

@@ -1,36 +1,19 @@
 #include "compare.h"
 
 #include <cstdio>
+#include <filesystem>
 
 #include "ErrorMeasure/error_measure.h"
-#include "ImageLoader/image_loader.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
 #include "guidegraph/graph.h"
 #include "guidegraph/image_io.h"
 #include "guidegraph/registry.h"
+#include "guidegraph/resource.h"
 #include "guidegraph/shader.h"
+#include "measurement.h"
 
 namespace guidegraph::cli {
-
-namespace {
-
-// The loaders' files are set after the graph is built; it only names the passes.
-constexpr const char* kCompareGraph = R"({
-  "name": "compare",
-  "passes": {
-    "reference": { "type": "ImageLoader" },
-    "test":      { "type": "ImageLoader" },
-    "measure":   { "type": "ErrorMeasure", "params": { "metric": "METRIC" } }
-  },
-  "edges": [
-    ["reference.color", "measure.reference"],
-    ["test.color", "measure.test"]
-  ],
-  "outputs": ["measure.errorMap", "measure.metrics"]
-})";
-
-}  // namespace
 
 int compare(const CommonOptions& common, const std::string& ref, const std::string& test,
             const std::string& metric, const std::string& mapPath) {
@@ -46,25 +29,31 @@ int compare(const CommonOptions& common, const std::string& ref, const std::stri
   }
 
   Device device(deviceOptions(common));
-  // Linked passes, registered before any plugin: setImageLoaderFile needs this binary's
-  // ImageLoader, and the first registration of a type wins.
   PassRegistry registry;
-  registerImageLoader(registry);
-  registerErrorMeasure(registry);
   loadPlugins(registry, common);
   auto shaders = ShaderLibrary::createDefault();
 
-  std::string json = kCompareGraph;
-  json.replace(json.find("METRIC"), 6, metric);
+  // Two loaders and the measurement between them; the loaders read the files as the graph is
+  // built.
+  GraphDesc desc;
+  desc.file = "compare";
+  desc.name = "compare";
+  desc.addPass("test", "ImageLoader",
+               {{"file", std::filesystem::absolute(test).lexically_normal().string()}});
+  addErrorMeasurement(desc, {.test = "test.color",
+                             .referencePass = "reference",
+                             .referenceFile = ref,
+                             .errorPass = "measure",
+                             .errorParams = {{"metric", metric}},
+                             .errorMap = true});
   GraphOptions options;
   options.width = reference.width;
   options.height = reference.height;
-  Graph graph(device, registry, *shaders, GraphDesc::parse(json, "compare"), options);
-  setImageLoaderFile(graph.pass("reference"), ref);
-  setImageLoaderFile(graph.pass("test"), test);
+  Graph graph(device, registry, *shaders, desc, options);
   graph.execute();
 
-  ErrorMetrics metrics = errorMeasureMeans(device, graph, "measure");
+  ErrorMetrics metrics =
+      parseErrorMetrics(readBufferBytes(device, graph.buffer("measure.metrics")));
   std::printf("%.9g\n", metrics.value(metric));
   if (metrics.nonFinitePixels) {
     std::fprintf(stderr,

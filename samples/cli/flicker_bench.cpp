@@ -15,8 +15,6 @@
 #include <sstream>
 
 #include "ErrorMeasure/error_measure.h"
-#include "ImageLoader/image_loader.h"
-#include "SVGF/svgf.h"
 #include "common/all_passes.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
@@ -24,30 +22,11 @@
 #include "guidegraph/graph.h"
 #include "guidegraph/registry.h"
 #include "guidegraph/resource.h"
+#include "measurement.h"
 #include "reference_cache.h"
 
 namespace guidegraph::cli {
 namespace {
-
-std::vector<std::string> splitList(const std::string& text) {
-  std::vector<std::string> items;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) items.push_back(item);
-  }
-  return items;
-}
-
-std::pair<uint32_t, uint32_t> parseFlickerSize(const std::string& text) {
-  unsigned w = 0, h = 0;
-  char extra = 0;
-  if (std::sscanf(text.c_str(), "%ux%u%c", &w, &h, &extra) != 2 || w == 0 || h == 0 || w > 16384 ||
-      h > 16384) {
-    throw Error("--size '" + text + "': expected WxH, e.g. 160x90");
-  }
-  return {w, h};
-}
 
 std::filesystem::path graphFile(const std::string& name) {
   if (name.find('/') != std::string::npos || name.ends_with(".json")) return name;
@@ -76,42 +55,19 @@ Targets findTargets(const GraphDesc& desc) {
   return t;
 }
 
-// The graph plus the reference, error measures and display images the bench reads; the
-// G-buffer without jitter so a converged image is the same every frame.
-GraphDesc flickerGraph(GraphDesc desc, const Targets& t) {
+// The graph plus the reference (loaded from `reference`), error measures and display images
+// the bench reads; the G-buffer without jitter so a converged image is the same every frame.
+GraphDesc flickerGraph(GraphDesc desc, const Targets& t, const std::filesystem::path& reference) {
   for (GraphDesc::Pass& p : desc.passes) {
     if (p.type == "GBuffer") p.params["jitter"] = false;
   }
-  auto split = [](const std::string& s) {
-    size_t dot = s.find('.');
-    return std::pair{s.substr(0, dot), s.substr(dot + 1)};
-  };
-  auto pass = [&](const std::string& name, const std::string& type, Json params) {
-    desc.passes.push_back({name, type, std::move(params), "bench." + name});
-  };
-  auto edge = [&](const std::string& from, const std::string& to) {
-    auto [fp, fo] = split(from);
-    auto [tp, ti] = split(to);
-    desc.edges.push_back({fp, fo, tp, ti, "bench edge"});
-  };
-  auto output = [&](const std::string& o) {
-    auto [p, port] = split(o);
-    for (const auto& existing : desc.outputs) {
-      if (existing.pass == p && existing.port == port) return;
-    }
-    desc.outputs.push_back({p, port, "bench output"});
-  };
-  Json aces = {{"operator", "aces"}};
-  pass("benchReference", "ImageLoader", Json::object());
   auto measure = [&](const std::string& source, const std::string& suffix) {
-    pass("benchError" + suffix, "ErrorMeasure", Json::object());
-    pass("benchDisplay" + suffix, "ToneMap", aces);
-    edge("benchReference.color", "benchError" + suffix + ".reference");
-    edge(source, "benchError" + suffix + ".test");
-    edge(source, "benchDisplay" + suffix + ".input");
-    output("benchError" + suffix + ".metrics");
-    output("benchDisplay" + suffix + ".output");
-    output(source);
+    addErrorMeasurement(desc, {.test = source,
+                               .referenceFile = reference.string(),
+                               .errorPass = "benchError" + suffix,
+                               .displayPass = "benchDisplay" + suffix,
+                               .displayParams = {{"operator", "aces"}}});
+    desc.markOutput(source);
   };
   measure(t.output, "");
   if (!t.baseline.empty()) measure(t.baseline, "Baseline");
@@ -159,7 +115,7 @@ double meanOver(const std::vector<Row>& rows, double Row::*field, uint32_t fromF
 }  // namespace
 
 int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
-  auto [width, height] = parseFlickerSize(options.size);
+  auto [width, height] = parseSize(options.size);
   uint32_t frames = std::max(2u, options.frames);
   std::vector<std::string> graphNames = splitList(options.graphs);
   std::vector<std::string> sceneNames = splitList(options.scenes);
@@ -167,7 +123,7 @@ int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
   if (sceneNames.empty()) throw Error("--scenes: expected a comma-separated list of scenes");
 
   Device device(deviceOptions(common));
-  // ImageLoader, ErrorMeasure and SVGF are used through their C++ APIs: the linked passes.
+  // The linked passes, registered first so the bench runs the code it was built with.
   PassRegistry registry;
   registerAllPasses(registry);
   loadPlugins(registry, common);
@@ -226,9 +182,8 @@ int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
       try {
         GraphDesc desc = GraphDesc::load(graphFile(graphName));
         targets = findTargets(desc);
-        graph = std::make_unique<Graph>(device, registry, *shaders, flickerGraph(desc, targets),
-                                        graphOptions);
-        setImageLoaderFile(graph->pass("benchReference"), referenceFile);
+        graph = std::make_unique<Graph>(device, registry, *shaders,
+                                        flickerGraph(desc, targets, referenceFile), graphOptions);
       } catch (const Error& e) {
         std::string why = label + " (" + sceneName + "): " + e.what();
         std::fprintf(stderr, "bench-flicker: skipping %s\n", why.c_str());
@@ -245,7 +200,8 @@ int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
         r.scene = sceneName;
         r.graph = label;
         r.frame = f;
-        ErrorMetrics e = errorMeasureMeans(device, *graph, "benchError");
+        ErrorMetrics e =
+            parseErrorMetrics(readBufferBytes(device, graph->buffer("benchError.metrics")));
         r.relMse = e.relMse;
         r.flip = e.flip;
         std::vector<float> ldr = readTexture(device, graph->texture("benchDisplay.output"));
@@ -257,7 +213,8 @@ int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
         previousLdr = std::move(ldr);
         previousLinear = std::move(linear);
         if (!targets.baseline.empty()) {
-          ErrorMetrics b = errorMeasureMeans(device, *graph, "benchErrorBaseline");
+          ErrorMetrics b = parseErrorMetrics(
+              readBufferBytes(device, graph->buffer("benchErrorBaseline.metrics")));
           r.baseRelMse = b.relMse;
           r.baseFlip = b.flip;
           std::vector<float> baseLdr =
@@ -268,12 +225,11 @@ int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
         for (const PassTiming& t : graph->lastTimings()) {
           if (isBenchPass(t.pass)) continue;
           r.frameMs += t.ms;
-          if (t.pass == targets.svgfPass) r.svgfMs = t.ms;
-        }
-        if (!targets.svgfPass.empty()) {
-          for (const SvgfStageTiming& s : svgfStageTimings(graph->pass(targets.svgfPass))) {
-            if (!stages.count(s.stage)) stageOrder.push_back(s.stage);
-            stages[s.stage].push_back(s.ms);
+          if (t.pass != targets.svgfPass) continue;
+          r.svgfMs = t.ms;
+          for (const StageTiming& s : t.stages) {
+            if (!stages.count(s.name)) stageOrder.push_back(s.name);
+            stages[s.name].push_back(s.ms);
           }
         }
         graphRows.push_back(r);

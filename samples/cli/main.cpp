@@ -15,6 +15,7 @@
 #include "compare.h"
 #include "flicker_bench.h"
 #include "guidegraph/error.h"
+#include "reference_cache.h"
 
 namespace {
 
@@ -203,7 +204,7 @@ int main(int argc, char** argv) {
     if (*renderCmd) return guidegraph::cli::render(common, render);
     if (*referenceCmd) {
       reference.graph = guidegraph::cli::graphsDir() + "/reference.json";
-      reference.onlyOutput = "accumulate.output";
+      reference.onlyOutput = guidegraph::cli::kReferenceOutput;
       reference.onlyOutputFile = referenceFile;
       return guidegraph::cli::render(common, reference);
     }
@@ -223,7 +224,7 @@ int main(int argc, char** argv) {
     if (*graphCmd) return guidegraph::cli::graph(common, graphFile, graphSize, dot, graphScene);
     if (*passesCmd) return guidegraph::cli::passes(common, markdown, jsonSchema);
     if (*viewCmd) {
-      auto exe = guidegraph::cli::executableDir() / "guidegraph-view";
+      auto exe = guidegraph::executableDir() / "guidegraph-view";
       std::vector<std::string> args = viewCmd->remaining();
       std::vector<char*> argvView{const_cast<char*>(exe.c_str())};
       for (std::string& a : args) argvView.push_back(a.data());

@@ -11,7 +11,6 @@
 #include <sstream>
 
 #include "ErrorMeasure/error_measure.h"
-#include "ImageLoader/image_loader.h"
 #include "commands.h"
 #include "common/all_passes.h"
 #include "guidegraph/device.h"
@@ -21,6 +20,7 @@
 #include "guidegraph/image_io.h"
 #include "guidegraph/registry.h"
 #include "guidegraph/resource.h"
+#include "measurement.h"
 #include "reference_cache.h"
 
 namespace guidegraph::cli {
@@ -186,46 +186,28 @@ Spec loadSpec(const std::filesystem::path& file) {
     if (!known) throw Error(f + ": costConfigs: no configuration named '" + name + "'");
   }
   for (const std::string& size : s.costSizes) {
-    unsigned w = 0, h = 0;
-    if (std::sscanf(size.c_str(), "%ux%u", &w, &h) != 2 || !w || !h)
-      throw Error(f + ": costSizes: '" + size + "': expected WxH");
+    parseSize(size, f + ": costSizes");
   }
   return s;
 }
 
-// The configuration's graph plus what the bench needs: the reference, an accumulation, the
-// error of this frame and of the mean, and display images.
-GraphDesc benchGraph(const Config& config, PassRegistry& registry) {
+// The configuration's graph plus what the bench needs: the reference (loaded from
+// `reference`), an accumulation, the error of this frame and of the mean, and display images.
+GraphDesc benchGraph(const Config& config, PassRegistry& registry,
+                     const std::filesystem::path& reference) {
   GraphDesc desc = GraphDesc::load(std::filesystem::path(graphsDir()) / config.graph);
   applyParams(desc, config.params, registry);
-  size_t dot = config.output.find('.');
-  std::string outPass = config.output.substr(0, dot), outPort = config.output.substr(dot + 1);
-  auto pass = [&](const std::string& name, const std::string& type) {
-    desc.passes.push_back({name, type, Json::object(), "bench." + name});
-  };
-  auto edge = [&](const std::string& fromPass, const std::string& fromPort,
-                  const std::string& toPass, const std::string& toPort) {
-    desc.edges.push_back({fromPass, fromPort, toPass, toPort, "bench edge"});
-  };
-  pass("benchReference", "ImageLoader");
-  pass("benchAccumulate", "Accumulate");
-  pass("benchFrameError", "ErrorMeasure");
-  pass("benchMeanError", "ErrorMeasure");
-  pass("benchFrameDisplay", "ToneMap");
-  pass("benchReferenceDisplay", "ToneMap");
-  edge(outPass, outPort, "benchAccumulate", "input");
-  edge("benchReference", "color", "benchFrameError", "reference");
-  edge(outPass, outPort, "benchFrameError", "test");
-  edge("benchReference", "color", "benchMeanError", "reference");
-  edge("benchAccumulate", "output", "benchMeanError", "test");
-  edge(outPass, outPort, "benchFrameDisplay", "input");
-  edge("benchReference", "color", "benchReferenceDisplay", "input");
-  for (const char* o :
-       {"benchFrameError.metrics", "benchMeanError.metrics", "benchFrameError.errorMap",
-        "benchFrameDisplay.output", "benchReferenceDisplay.output"}) {
-    std::string s = o;
-    desc.outputs.push_back({s.substr(0, s.find('.')), s.substr(s.find('.') + 1), "bench output"});
-  }
+  desc.addPass("benchAccumulate", "Accumulate");
+  desc.addEdge(config.output, "benchAccumulate.input");
+  addErrorMeasurement(desc, {.test = config.output,
+                             .referenceFile = reference.string(),
+                             .errorPass = "benchFrameError",
+                             .errorMap = true,
+                             .displayPass = "benchFrameDisplay"});
+  addErrorMeasurement(desc, {.test = "benchAccumulate.output", .errorPass = "benchMeanError"});
+  desc.addPass("benchReferenceDisplay", "ToneMap");
+  desc.addEdge("benchReference.color", "benchReferenceDisplay.input");
+  desc.markOutput("benchReferenceDisplay.output");
   return desc;
 }
 
@@ -357,25 +339,25 @@ void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
     gpu.setSun(*after.sun);
     ErrorMetrics settled;
     {
-      Graph graph(device, registry, shaders, benchGraph(config, registry), options);
-      setImageLoaderFile(graph.pass("benchReference"), reference);
+      Graph graph(device, registry, shaders, benchGraph(config, registry, reference), options);
       for (uint32_t f = 0; f < spec.warmup + spec.trainFrames; ++f) graph.execute();
       std::vector<ErrorMetrics> frames;
       for (uint32_t f = 0; f < lc.settledFrames; ++f) {
         graph.execute();
-        frames.push_back(errorMeasureMeans(device, graph, "benchFrameError"));
+        frames.push_back(
+            parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
       }
       settled = medianMetrics(frames);
     }
     gpu.setSun(*before->sun);
-    Graph graph(device, registry, shaders, benchGraph(config, registry), options);
-    setImageLoaderFile(graph.pass("benchReference"), reference);
+    Graph graph(device, registry, shaders, benchGraph(config, registry, reference), options);
     for (uint32_t f = 0; f < spec.warmup + spec.trainFrames; ++f) graph.execute();
     gpu.setSun(*after.sun);
     std::vector<ErrorMetrics> frames;
     for (uint32_t f = 0; f < lc.frames; ++f) {
       graph.execute();
-      frames.push_back(errorMeasureMeans(device, graph, "benchFrameError"));
+      frames.push_back(
+          parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
       rows.push_back({"light-change", lc.to, config.name, "static", f, 1, 0, 0, frames.back()});
     }
     gpu.setSun(*before->sun);
@@ -391,14 +373,299 @@ void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
   }
 }
 
+// One configuration's results on one scene.
+struct Summary {
+  std::string config;
+  double frameMs;
+  std::map<std::string, double> passMs;
+  ErrorMetrics oneSpp;
+  std::vector<ErrorMetrics> meanAfter;  // [k-1]: mean of k frames
+  ErrorMetrics moving;                  // medians over the moving camera's frames
+};
+
+// The images of a scene's strip, left to right, and their captions.
+struct Panels {
+  std::vector<std::vector<float>> images;
+  std::vector<std::string> names{"reference"};
+};
+
+// What stays the same while a scene's configurations run.
+struct SceneRun {
+  const Spec& spec;
+  const std::string& sceneName;
+  const Scene& scene;
+  GpuScene& gpu;
+  Device& device;
+  PassRegistry& registry;
+  ShaderLibrary& shaders;
+
+  GraphOptions graphOptions() const {
+    GraphOptions options;
+    options.width = spec.width;
+    options.height = spec.height;
+    options.scene = &gpu;
+    return options;
+  }
+};
+
+// The scene's references: the static camera's, and one per scored frame of a moving camera
+// (none without a camera path), rendered now where the cache has none.
+struct SceneReferences {
+  std::filesystem::path still;
+  std::vector<std::filesystem::path> moving;
+};
+
+SceneReferences ensureSceneReferences(const SceneRun& run, const std::filesystem::path& sceneFile,
+                                      ReferenceCache& references) {
+  const Spec& spec = run.spec;
+  ReferenceRequest request;
+  request.scene = sceneFile;
+  request.width = spec.width;
+  request.height = spec.height;
+  auto sppOverride = spec.referenceSppByScene.find(run.sceneName);
+  request.spp =
+      sppOverride == spec.referenceSppByScene.end() ? spec.referenceSpp : sppOverride->second;
+  request.params = spec.referenceParams;
+  SceneReferences refs;
+  refs.still = references.ensure(run.device, run.registry, run.shaders, request);
+  if (!run.scene.cameraPath.empty()) {
+    for (uint32_t f = 0; f < spec.movingFrames; ++f) {
+      ReferenceRequest r = request;
+      r.cameraTime = float(f) / spec.fps;
+      refs.moving.push_back(references.ensure(run.device, run.registry, run.shaders, r));
+    }
+  }
+  return refs;
+}
+
+// The static camera: warm-up, training, then `frames` scored frames; adds the frame and
+// accumulated rows and this configuration's panels.
+Summary runStaticCamera(const SceneRun& run, const Config& config,
+                        const std::filesystem::path& reference, std::vector<Row>& rows,
+                        Panels& panels) {
+  const Spec& spec = run.spec;
+  Device& device = run.device;
+  const std::string& sceneName = run.sceneName;
+  Graph graph(device, run.registry, run.shaders, benchGraph(config, run.registry, reference),
+              run.graphOptions());
+  for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
+  graph.reset();
+  for (uint32_t f = 0; f < spec.trainFrames; ++f) graph.execute();
+  Summary summary{config.name, 0, {}, {}, {}, {}};
+  std::vector<double> frameMs;
+  std::map<std::string, std::vector<double>> passMs;
+  std::vector<ErrorMetrics> frameErrors;
+  for (uint32_t f = 0; f < spec.frames; ++f) {
+    graph.execute();
+    double ms = 0;
+    for (const PassTiming& t : graph.lastTimings()) {
+      if (isBenchPass(t.pass)) continue;
+      ms += t.ms;
+      passMs[t.pass].push_back(t.ms);
+    }
+    frameMs.push_back(ms);
+    frameErrors.push_back(
+        parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
+    summary.meanAfter.push_back(
+        parseErrorMetrics(readBufferBytes(device, graph.buffer("benchMeanError.metrics"))));
+    rows.push_back({"frame", sceneName, config.name, "static", f, 1, 0, ms, frameErrors.back()});
+  }
+  summary.frameMs = median(frameMs);
+  for (auto& [p, v] : passMs) summary.passMs[p] = median(v);
+  summary.oneSpp = medianMetrics(frameErrors);
+  for (uint32_t k = 1; k <= spec.frames; ++k) {
+    rows.push_back({"accumulated", sceneName, config.name, "static", k - 1, k, k * summary.frameMs,
+                    summary.frameMs, summary.meanAfter[k - 1]});
+  }
+  if (panels.images.empty())
+    panels.images.push_back(readTexture(device, graph.texture("benchReferenceDisplay.output")));
+  panels.images.push_back(readTexture(device, graph.texture("benchFrameDisplay.output")));
+  panels.images.push_back(readTexture(device, graph.texture("benchFrameError.errorMap")));
+  panels.names.push_back(config.name + " (1 spp)");
+  panels.names.push_back(config.name + " FLIP");
+  return summary;
+}
+
+// The moving camera: trained at time 0, then one scored frame per reference; the medians.
+ErrorMetrics runMovingCamera(const SceneRun& run, const Config& config,
+                             const std::vector<std::filesystem::path>& references,
+                             std::vector<Row>& rows) {
+  const Spec& spec = run.spec;
+  Graph moving(run.device, run.registry, run.shaders,
+               benchGraph(config, run.registry, references[0]), run.graphOptions());
+  moving.setCamera(run.scene.cameraAt(0.0f));
+  for (uint32_t f = 0; f < spec.trainFrames; ++f) moving.execute();
+  std::vector<ErrorMetrics> movingErrors;
+  for (uint32_t f = 0; f < spec.movingFrames; ++f) {
+    moving.setParam("benchReference", "file", references[f].string());
+    moving.setCamera(run.scene.cameraAt(float(f) / spec.fps));
+    moving.execute();
+    double ms = 0;
+    for (const PassTiming& t : moving.lastTimings()) ms += isBenchPass(t.pass) ? 0.0 : t.ms;
+    movingErrors.push_back(
+        parseErrorMetrics(readBufferBytes(run.device, moving.buffer("benchFrameError.metrics"))));
+    rows.push_back(
+        {"frame", run.sceneName, config.name, "moving", f, 1, 0, ms, movingErrors.back()});
+  }
+  return medianMetrics(movingErrors);
+}
+
+// The scene's table: time, 1-spp errors, ratios to the first configuration, equal time.
+void writeSceneTable(std::ostream& md, const SceneRun& run, const std::vector<Summary>& summaries,
+                     bool moving) {
+  const Spec& spec = run.spec;
+  const std::string& sceneName = run.sceneName;
+  // Equal time: the budget is the slowest configuration's frame; each gets the frames it
+  // can afford in that time (at most the frames measured).
+  double budget = 0;
+  for (const Summary& s : summaries) budget = std::max(budget, s.frameMs);
+  // Ratios against the first configuration (>1: this one has less error).
+  const Summary& first = summaries.front();
+  md << "\n## " << sceneName << "\n\n| config | frame ms | passes (ms) | FLIP 1 spp | "
+     << "HDR-FLIP 1 spp | relMSE 1 spp | FLIP " << first.config << "/this | relMSE " << first.config
+     << "/this | spp at equal time | FLIP equal time | relMSE equal time |"
+     << (moving ? " FLIP moving | relMSE moving | FLIP moving " + first.config + "/this |" : "")
+     << "\n|---|---|---|---|---|---|---|---|---|---|---|" << (moving ? "---|---|---|" : "") << "\n";
+  char line[512];
+  for (const Summary& s : summaries) {
+    uint32_t k =
+        std::clamp(uint32_t(std::floor(budget / std::max(s.frameMs, 1e-9))), 1u, spec.frames);
+    std::string passes;
+    for (const auto& [p, ms] : s.passMs) {
+      char item[96];
+      std::snprintf(item, sizeof item, "%s%s %.2f", passes.empty() ? "" : ", ", p.c_str(), ms);
+      passes += item;
+    }
+    const ErrorMetrics& eq = s.meanAfter[k - 1];
+    std::snprintf(line, sizeof line,
+                  "| %s | %.2f | %s | %.4f | %.4f | %.4g | %.2f | %.2f | %u | %.4f | %.4g |",
+                  s.config.c_str(), s.frameMs, passes.c_str(), s.oneSpp.flip, s.oneSpp.hdrFlip,
+                  s.oneSpp.relMse, first.oneSpp.flip / s.oneSpp.flip,
+                  first.oneSpp.relMse / s.oneSpp.relMse, k, eq.flip, eq.relMse);
+    md << line;
+    if (moving) {
+      std::snprintf(line, sizeof line, " %.4f | %.4g | %.2f |", s.moving.flip, s.moving.relMse,
+                    first.moving.flip / s.moving.flip);
+      md << line;
+    }
+    md << "\n";
+  }
+}
+
+// Frame times of `costConfigs` at the larger `costSizes` (nothing when the spec has none).
+void writeCostTable(std::ostream& md, const SceneRun& run) {
+  const Spec& spec = run.spec;
+  char line[512];
+  if (!spec.costSizes.empty() && !spec.costConfigs.empty()) {
+    md << "\nCost at larger sizes: median GPU ms over " << spec.costFrames
+       << " frames after up to 16 training frames.\n"
+       << "\n| config | size | frame ms | frame / first config | passes (ms) "
+          "|\n|---|---|---|---|---|\n";
+    for (const std::string& size : spec.costSizes) {
+      auto [w, h] = parseSize(size);  // checked when the spec was read
+      double baseline = 0;
+      for (const std::string& name : spec.costConfigs) {
+        const Config& config = *std::find_if(spec.configs.begin(), spec.configs.end(),
+                                             [&](const Config& c) { return c.name == name; });
+        GraphDesc desc = GraphDesc::load(std::filesystem::path(graphsDir()) / config.graph);
+        applyParams(desc, config.params, run.registry);
+        // Timed after up to 16 training frames (k has reached kMax by then), since how
+        // often a lobe is sampled changes the trace's cost.
+        FrameTiming t =
+            measureGraph(run.device, run.registry, run.shaders, run.gpu, desc, w, h,
+                         int(spec.warmup + std::min(spec.trainFrames, 16u)), int(spec.costFrames));
+        if (baseline == 0) baseline = t.frameMs;
+        std::string passes;
+        for (const auto& [p, ms] : t.passMs) {
+          char item[96];
+          std::snprintf(item, sizeof item, "%s%s %.2f", passes.empty() ? "" : ", ", p.c_str(), ms);
+          passes += item;
+        }
+        std::snprintf(line, sizeof line, "| %s | %s | %.2f | %.3f | %s |\n", name.c_str(),
+                      size.c_str(), t.frameMs, t.frameMs / baseline, passes.c_str());
+        md << line;
+      }
+    }
+  }
+}
+
+// The scene's strip of panels, and a zoomed crop where the Python environment exists.
+void writePanels(std::ostream& md, const Spec& spec, const std::string& sceneName,
+                 const Panels& shownPanels, const std::filesystem::path& out) {
+  const std::vector<std::vector<float>>& panels = shownPanels.images;
+  const std::vector<std::string>& panelNames = shownPanels.names;
+  Image strip = sideBySide(panels, spec.width, spec.height);
+  std::string stripName = spec.name + "-" + sceneName + ".png";
+  saveImage(out / stripName, strip);
+  md << "\n![" << sceneName << "](" << stripName << ")\n\nLeft to right: ";
+  for (size_t i = 0; i < panelNames.size(); ++i) md << (i ? ", " : "") << panelNames[i];
+  md << ".\n";
+  std::vector<uint32_t> crop = spec.crop;
+  bool autoCrop = spec.autoCropWidth > 0 && panels.size() >= 4;
+  if (autoCrop) {
+    crop = mostImprovedWindow(panels[0], panels[1], panels[3], spec.width, spec.height,
+                              spec.autoCropWidth, spec.autoCropHeight);
+  }
+  if (!crop.empty()) {
+    std::string cropName = spec.name + "-" + sceneName + "-crop.png";
+    std::vector<std::string> command{venvPython(), scriptPath("crop_panels.py"),
+                                     (out / stripName).string(), std::to_string(spec.width),
+                                     std::to_string(spec.height)};
+    for (uint32_t v : crop) command.push_back(std::to_string(v));
+    command.push_back(std::to_string(spec.cropScale));
+    command.push_back((out / cropName).string());
+    size_t shown = std::min<size_t>(panelNames.size(), 5);
+    for (size_t i = 0; i < shown; ++i) command.push_back(std::to_string(i));
+    std::string line;
+    for (const std::string& c : command) line += (line.empty() ? "" : " ") + c;
+    if (std::filesystem::exists(venvPython()) && std::system(line.c_str()) == 0) {
+      md << "\n![" << sceneName << " crop](" << cropName << ")\n\nZoomed (" << spec.cropScale
+         << "x, pixels " << crop[0] << "," << crop[1] << " size " << crop[2] << "x" << crop[3]
+         << (autoCrop ? ", placed where " + spec.configs[1].name + " removes the most error of " +
+                            spec.configs[0].name
+                      : std::string())
+         << "): ";
+      for (size_t i = 0; i < shown; ++i) md << (i ? ", " : "") << panelNames[i];
+      md << ".\n";
+    }
+  }
+}
+
+// Every measurement as CSV, and the plots drawn from it when the Python environment exists.
+void writeCsvAndPlots(std::ostream& md, const Spec& spec, const std::vector<Row>& rows,
+                      const std::filesystem::path& out) {
+  std::ofstream csv(out / (spec.name + ".csv"));
+  csv << "kind,scene,config,camera,frame,spp,time_ms,frame_ms,flip,hdrflip,relmse,mse\n";
+  for (const Row& r : rows) {
+    csv << r.kind << "," << r.scene << "," << r.config << "," << r.camera << "," << r.frame << ","
+        << r.spp << "," << r.timeMs << "," << r.frameMs << "," << r.e.flip << "," << r.e.hdrFlip
+        << "," << r.e.relMse << "," << r.e.mse << "\n";
+  }
+  csv.close();
+  std::filesystem::path python = venvPython();
+  std::filesystem::path script = scriptPath("plot_bench.py");
+  std::string prefix = (out / spec.name).string();
+  std::string command = python.string() + " " + script.string() + " " + prefix + ".csv " + prefix;
+  if (std::filesystem::exists(python) && std::system(command.c_str()) == 0) {
+    md << "\n## Plots\n";
+    if (!spec.scenes.empty()) {
+      md << "\n![error against time](" << spec.name << "-error-vs-time.png)\n\n"
+         << "![error over frames](" << spec.name << "-error-over-frames.png)\n";
+    }
+    if (spec.lightChange)
+      md << "\n![after the light moved](" << spec.name << "-light-change.png)\n";
+  } else {
+    md << "\n(Plots need the project's Python environment: bash scripts/setup-python.sh.)\n";
+  }
+}
+
 }  // namespace
 
 int benchQuality(const CommonOptions& common, const std::string& specFile,
                  const std::string& outDir) {
   Spec spec = loadSpec(specFile);
   Device device(deviceOptions(common));
-  // The bench talks to ImageLoader and ErrorMeasure through their C++ APIs, so it uses the
-  // linked passes (registered first, they win over the same plugins).
+  // The linked passes, registered first so the bench runs the code it was built with.
   PassRegistry registry;
   registerAllPasses(registry);
   loadPlugins(registry, common);
@@ -425,232 +692,25 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
     std::filesystem::path sceneFile = sceneFileOf(sceneName);
     auto scene = std::make_shared<const Scene>(loadScene(sceneFile));
     GpuScene gpu(device, scene);
-    ReferenceRequest request;
-    request.scene = sceneFile;
-    request.width = spec.width;
-    request.height = spec.height;
-    auto sppOverride = spec.referenceSppByScene.find(sceneName);
-    request.spp =
-        sppOverride == spec.referenceSppByScene.end() ? spec.referenceSpp : sppOverride->second;
-    request.params = spec.referenceParams;
-    std::filesystem::path staticReference = references.ensure(device, registry, *shaders, request);
-    std::vector<std::filesystem::path> movingReferences;
-    if (!scene->cameraPath.empty()) {
-      for (uint32_t f = 0; f < spec.movingFrames; ++f) {
-        ReferenceRequest r = request;
-        r.cameraTime = float(f) / spec.fps;
-        movingReferences.push_back(references.ensure(device, registry, *shaders, r));
-      }
-    }
-
-    std::vector<std::vector<float>> panels;
-    std::vector<std::string> panelNames{"reference"};
-    struct Summary {
-      std::string config;
-      double frameMs;
-      std::map<std::string, double> passMs;
-      ErrorMetrics oneSpp;
-      std::vector<ErrorMetrics> meanAfter;  // [k-1]: mean of k frames
-      ErrorMetrics moving;                  // medians over the moving camera's frames
-    };
+    SceneRun run{spec, sceneName, *scene, gpu, device, registry, *shaders};
+    SceneReferences refs = ensureSceneReferences(run, sceneFile, references);
+    Panels panels;
     std::vector<Summary> summaries;
     for (const Config& config : spec.configs) {
-      GraphOptions options;
-      options.width = spec.width;
-      options.height = spec.height;
-      options.scene = &gpu;
-      Graph graph(device, registry, *shaders, benchGraph(config, registry), options);
-      setImageLoaderFile(graph.pass("benchReference"), staticReference);
-      for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
-      graph.reset();
-      for (uint32_t f = 0; f < spec.trainFrames; ++f) graph.execute();
-      Summary summary{config.name, 0, {}, {}, {}, {}};
-      std::vector<double> frameMs;
-      std::map<std::string, std::vector<double>> passMs;
-      std::vector<ErrorMetrics> frameErrors;
-      for (uint32_t f = 0; f < spec.frames; ++f) {
-        graph.execute();
-        double ms = 0;
-        for (const PassTiming& t : graph.lastTimings()) {
-          if (isBenchPass(t.pass)) continue;
-          ms += t.ms;
-          passMs[t.pass].push_back(t.ms);
-        }
-        frameMs.push_back(ms);
-        frameErrors.push_back(errorMeasureMeans(device, graph, "benchFrameError"));
-        summary.meanAfter.push_back(errorMeasureMeans(device, graph, "benchMeanError"));
-        rows.push_back(
-            {"frame", sceneName, config.name, "static", f, 1, 0, ms, frameErrors.back()});
-      }
-      summary.frameMs = median(frameMs);
-      for (auto& [p, v] : passMs) summary.passMs[p] = median(v);
-      summary.oneSpp = medianMetrics(frameErrors);
-      for (uint32_t k = 1; k <= spec.frames; ++k) {
-        rows.push_back({"accumulated", sceneName, config.name, "static", k - 1, k,
-                        k * summary.frameMs, summary.frameMs, summary.meanAfter[k - 1]});
-      }
-      if (panels.empty())
-        panels.push_back(readTexture(device, graph.texture("benchReferenceDisplay.output")));
-      panels.push_back(readTexture(device, graph.texture("benchFrameDisplay.output")));
-      panels.push_back(readTexture(device, graph.texture("benchFrameError.errorMap")));
-      panelNames.push_back(config.name + " (1 spp)");
-      panelNames.push_back(config.name + " FLIP");
-
-      if (!movingReferences.empty()) {
-        Graph moving(device, registry, *shaders, benchGraph(config, registry), options);
-        moving.setCamera(scene->cameraAt(0.0f));
-        setImageLoaderFile(moving.pass("benchReference"), movingReferences[0]);
-        for (uint32_t f = 0; f < spec.trainFrames; ++f) moving.execute();
-        std::vector<ErrorMetrics> movingErrors;
-        for (uint32_t f = 0; f < spec.movingFrames; ++f) {
-          setImageLoaderFile(moving.pass("benchReference"), movingReferences[f]);
-          moving.setCamera(scene->cameraAt(float(f) / spec.fps));
-          moving.execute();
-          double ms = 0;
-          for (const PassTiming& t : moving.lastTimings()) ms += isBenchPass(t.pass) ? 0.0 : t.ms;
-          movingErrors.push_back(errorMeasureMeans(device, moving, "benchFrameError"));
-          rows.push_back(
-              {"frame", sceneName, config.name, "moving", f, 1, 0, ms, movingErrors.back()});
-        }
-        summary.moving = medianMetrics(movingErrors);
-      }
+      Summary summary = runStaticCamera(run, config, refs.still, rows, panels);
+      if (!refs.moving.empty()) summary.moving = runMovingCamera(run, config, refs.moving, rows);
       summaries.push_back(summary);
       std::fprintf(stderr, "bench-quality: %s / %s: %.1f ms, FLIP %.4f\n", sceneName.c_str(),
                    config.name.c_str(), summary.frameMs, summary.oneSpp.flip);
     }
-
-    // Equal time: the budget is the slowest configuration's frame; each gets the frames it
-    // can afford in that time (at most the frames measured).
-    double budget = 0;
-    for (const Summary& s : summaries) budget = std::max(budget, s.frameMs);
-    // Ratios against the first configuration (>1: this one has less error).
-    const Summary& first = summaries.front();
-    bool moving = !movingReferences.empty();
-    md << "\n## " << sceneName << "\n\n| config | frame ms | passes (ms) | FLIP 1 spp | "
-       << "HDR-FLIP 1 spp | relMSE 1 spp | FLIP " << first.config << "/this | relMSE "
-       << first.config << "/this | spp at equal time | FLIP equal time | relMSE equal time |"
-       << (moving ? " FLIP moving | relMSE moving | FLIP moving " + first.config + "/this |" : "")
-       << "\n|---|---|---|---|---|---|---|---|---|---|---|" << (moving ? "---|---|---|" : "")
-       << "\n";
-    char line[512];
-    for (const Summary& s : summaries) {
-      uint32_t k =
-          std::clamp(uint32_t(std::floor(budget / std::max(s.frameMs, 1e-9))), 1u, spec.frames);
-      std::string passes;
-      for (const auto& [p, ms] : s.passMs) {
-        char item[96];
-        std::snprintf(item, sizeof item, "%s%s %.2f", passes.empty() ? "" : ", ", p.c_str(), ms);
-        passes += item;
-      }
-      const ErrorMetrics& eq = s.meanAfter[k - 1];
-      std::snprintf(line, sizeof line,
-                    "| %s | %.2f | %s | %.4f | %.4f | %.4g | %.2f | %.2f | %u | %.4f | %.4g |",
-                    s.config.c_str(), s.frameMs, passes.c_str(), s.oneSpp.flip, s.oneSpp.hdrFlip,
-                    s.oneSpp.relMse, first.oneSpp.flip / s.oneSpp.flip,
-                    first.oneSpp.relMse / s.oneSpp.relMse, k, eq.flip, eq.relMse);
-      md << line;
-      if (moving) {
-        std::snprintf(line, sizeof line, " %.4f | %.4g | %.2f |", s.moving.flip, s.moving.relMse,
-                      first.moving.flip / s.moving.flip);
-        md << line;
-      }
-      md << "\n";
-    }
-    if (!spec.costSizes.empty() && !spec.costConfigs.empty()) {
-      md << "\nCost at larger sizes: median GPU ms over " << spec.costFrames
-         << " frames after up to 16 training frames.\n"
-         << "\n| config | size | frame ms | frame / first config | passes (ms) "
-            "|\n|---|---|---|---|---|\n";
-      for (const std::string& size : spec.costSizes) {
-        unsigned w = 0, h = 0;
-        std::sscanf(size.c_str(), "%ux%u", &w, &h);
-        double baseline = 0;
-        for (const std::string& name : spec.costConfigs) {
-          const Config& config = *std::find_if(spec.configs.begin(), spec.configs.end(),
-                                               [&](const Config& c) { return c.name == name; });
-          GraphDesc desc = GraphDesc::load(std::filesystem::path(graphsDir()) / config.graph);
-          applyParams(desc, config.params, registry);
-          // Timed after up to 16 training frames (k has reached kMax by then), since how
-          // often a lobe is sampled changes the trace's cost.
-          FrameTiming t = measureGraph(device, registry, *shaders, gpu, desc, w, h,
-                                       int(spec.warmup + std::min(spec.trainFrames, 16u)),
-                                       int(spec.costFrames));
-          if (baseline == 0) baseline = t.frameMs;
-          std::string passes;
-          for (const auto& [p, ms] : t.passMs) {
-            char item[96];
-            std::snprintf(item, sizeof item, "%s%s %.2f", passes.empty() ? "" : ", ", p.c_str(),
-                          ms);
-            passes += item;
-          }
-          std::snprintf(line, sizeof line, "| %s | %s | %.2f | %.3f | %s |\n", name.c_str(),
-                        size.c_str(), t.frameMs, t.frameMs / baseline, passes.c_str());
-          md << line;
-        }
-      }
-    }
-    Image strip = sideBySide(panels, spec.width, spec.height);
-    std::string stripName = spec.name + "-" + sceneName + ".png";
-    saveImage(out / stripName, strip);
-    md << "\n![" << sceneName << "](" << stripName << ")\n\nLeft to right: ";
-    for (size_t i = 0; i < panelNames.size(); ++i) md << (i ? ", " : "") << panelNames[i];
-    md << ".\n";
-    std::vector<uint32_t> crop = spec.crop;
-    bool autoCrop = spec.autoCropWidth > 0 && panels.size() >= 4;
-    if (autoCrop) {
-      crop = mostImprovedWindow(panels[0], panels[1], panels[3], spec.width, spec.height,
-                                spec.autoCropWidth, spec.autoCropHeight);
-    }
-    if (!crop.empty()) {
-      std::string cropName = spec.name + "-" + sceneName + "-crop.png";
-      std::vector<std::string> command{venvPython(), scriptPath("crop_panels.py"),
-                                       (out / stripName).string(), std::to_string(spec.width),
-                                       std::to_string(spec.height)};
-      for (uint32_t v : crop) command.push_back(std::to_string(v));
-      command.push_back(std::to_string(spec.cropScale));
-      command.push_back((out / cropName).string());
-      size_t shown = std::min<size_t>(panelNames.size(), 5);
-      for (size_t i = 0; i < shown; ++i) command.push_back(std::to_string(i));
-      std::string line;
-      for (const std::string& c : command) line += (line.empty() ? "" : " ") + c;
-      if (std::filesystem::exists(venvPython()) && std::system(line.c_str()) == 0) {
-        md << "\n![" << sceneName << " crop](" << cropName << ")\n\nZoomed (" << spec.cropScale
-           << "x, pixels " << crop[0] << "," << crop[1] << " size " << crop[2] << "x" << crop[3]
-           << (autoCrop ? ", placed where " + spec.configs[1].name + " removes the most error of " +
-                              spec.configs[0].name
-                        : std::string())
-           << "): ";
-        for (size_t i = 0; i < shown; ++i) md << (i ? ", " : "") << panelNames[i];
-        md << ".\n";
-      }
-    }
+    writeSceneTable(md, run, summaries, !refs.moving.empty());
+    writeCostTable(md, run);
+    writePanels(md, spec, sceneName, panels, out);
   }
 
   if (spec.lightChange) benchLightChange(spec, device, registry, *shaders, references, rows, md);
 
-  std::ofstream csv(out / (spec.name + ".csv"));
-  csv << "kind,scene,config,camera,frame,spp,time_ms,frame_ms,flip,hdrflip,relmse,mse\n";
-  for (const Row& r : rows) {
-    csv << r.kind << "," << r.scene << "," << r.config << "," << r.camera << "," << r.frame << ","
-        << r.spp << "," << r.timeMs << "," << r.frameMs << "," << r.e.flip << "," << r.e.hdrFlip
-        << "," << r.e.relMse << "," << r.e.mse << "\n";
-  }
-  csv.close();
-  std::filesystem::path python = venvPython();
-  std::filesystem::path script = scriptPath("plot_bench.py");
-  std::string prefix = (out / spec.name).string();
-  std::string command = python.string() + " " + script.string() + " " + prefix + ".csv " + prefix;
-  if (std::filesystem::exists(python) && std::system(command.c_str()) == 0) {
-    md << "\n## Plots\n";
-    if (!spec.scenes.empty()) {
-      md << "\n![error against time](" << spec.name << "-error-vs-time.png)\n\n"
-         << "![error over frames](" << spec.name << "-error-over-frames.png)\n";
-    }
-    if (spec.lightChange)
-      md << "\n![after the light moved](" << spec.name << "-light-change.png)\n";
-  } else {
-    md << "\n(Plots need the project's Python environment: bash scripts/setup-python.sh.)\n";
-  }
+  writeCsvAndPlots(md, spec, rows, out);
   std::ofstream(out / (spec.name + ".md")) << md.str();
   std::fputs(md.str().c_str(), stdout);
   return reportValidation(device);

@@ -59,13 +59,7 @@ ReferenceCache::ReferenceCache(std::filesystem::path folder, std::filesystem::pa
 
 std::filesystem::path ReferenceCache::defaultFolder() {
   if (const char* env = std::getenv("GUIDEGRAPH_REFERENCE_DIR")) return env;
-  if (const char* env = std::getenv("GUIDEGRAPH_CACHE_DIR"))
-    return std::filesystem::path(env) / "references";
-  if (const char* xdg = std::getenv("XDG_CACHE_HOME"))
-    return std::filesystem::path(xdg) / "guidegraph" / "references";
-  if (const char* home = std::getenv("HOME"))
-    return std::filesystem::path(home) / ".cache" / "guidegraph" / "references";
-  return std::filesystem::temp_directory_path() / "guidegraph-references";
+  return defaultCacheDir() / "references";
 }
 
 std::string ReferenceCache::key(const ReferenceRequest& r) const {
@@ -134,7 +128,7 @@ std::filesystem::path ReferenceCache::ensure(Device& device, PassRegistry& regis
   // Write then rename, so an interrupted render never leaves a cache entry behind.
   std::filesystem::path temp = file;
   temp += ".partial.exr";
-  saveTexture(device, graph.texture("accumulate.output"), temp);
+  saveTexture(device, graph.texture(kReferenceOutput), temp);
   std::filesystem::rename(temp, file);
   if (rendered) *rendered = true;
   return file;

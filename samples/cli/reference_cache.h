@@ -16,6 +16,10 @@ class ShaderLibrary;
 
 namespace guidegraph::cli {
 
+// The reference graph's converged image (graphs/reference.json): what ReferenceCache stores
+// and what `guidegraph reference` saves; named here once for both.
+inline constexpr const char* kReferenceOutput = "accumulate.output";
+
 struct ReferenceRequest {
   std::filesystem::path scene;
   uint32_t width = 320;

@@ -182,6 +182,9 @@ void Viewer::drawUi() {
             }
             break;
           }
+          case ParamType::Path:  // shown, not edited: a file is chosen in the graph or CLI
+            ImGui::LabelText(label.c_str(), "%s", value.get<std::string>().c_str());
+            break;
         }
         if (ImGui::IsItemHovered() && !d.doc.empty()) ImGui::SetTooltip("%s", d.doc.c_str());
         if (!changed.is_null()) {

@@ -77,10 +77,20 @@ struct ExternalBuffer {
   ResourceState exit = entry;
 };
 
+// A stage a pass marked with ExecuteContext::markStage.
+struct StageTiming {
+  std::string name;
+  double ms = 0.0;
+};
+
 struct PassTiming {
   std::string pass;
   double ms = 0.0;
+  std::vector<StageTiming> stages;  // in the order the pass marked them
 };
+
+// Stage marks one frame may hold over all its passes (ExecuteContext::markStage).
+inline constexpr uint32_t kMaxStageMarks = 64;
 
 struct MemoryReport {
   uint64_t bytesWithoutAliasing = 0;

@@ -58,8 +58,18 @@ struct GraphDesc {
   const Import* findImport(const std::string& name) const;
   // Declares an import (a name is an identifier, used once); throws guidegraph::Error.
   void addImport(const Import& import);
+  // Building a graph in code (a bench appending measurement passes to a loaded graph). Each
+  // throws guidegraph::Error naming the file and the JSON path the item would have.
+  // Appends a pass: `name` an identifier not yet used (nor "imports"), `params` an object
+  // (checked against the type's schema when the graph is built).
+  void addPass(const std::string& name, const std::string& type, Json params = Json::object());
+  const Pass* findPass(const std::string& name) const;
   // Appends the edge ["from", "to"] ("pass.port" or "imports.name" endpoints).
   void addEdge(const std::string& from, const std::string& to);
+  // Appends the history edge ["from", "to"]: `to` reads last frame's `from`.
+  void addHistoryEdge(const std::string& from, const std::string& to);
+  // Marks "pass.port" as a graph output; marking it again changes nothing.
+  void markOutput(const std::string& resource);
   // Removes `pass` and its edges. Each edge or history edge that read `pass.<port>` for a
   // listed port reads the texture import "<port>" (declared here with the given format)
   // instead; an edge reading any other output of the pass is an error. Outputs that name the

@@ -11,7 +11,13 @@ namespace guidegraph {
 
 using Json = nlohmann::ordered_json;
 
-enum class ParamType { Bool, Int, Float, Choice };
+// Path: a file name, stored and validated as a string (at most kMaxPathParamBytes bytes, no
+// NUL). A relative path given in a graph file (or set on its GraphDesc before the graph is
+// built) is relative to the graph file's folder; Graph::setParam takes it relative to the
+// working directory. An empty path means "none".
+enum class ParamType { Bool, Int, Float, Choice, Path };
+
+inline constexpr size_t kMaxPathParamBytes = 4096;
 
 struct ParamDesc {
   std::string name;
@@ -36,6 +42,7 @@ class ParamSchema {
                       std::string doc);
   ParamDesc& addChoice(std::string name, std::string defaultValue, std::vector<std::string> choices,
                        std::string doc);
+  ParamDesc& addPath(std::string name, std::string defaultValue, std::string doc);
 
   const std::vector<ParamDesc>& params() const { return params_; }
   const ParamDesc* find(const std::string& name) const;
@@ -43,7 +50,8 @@ class ParamSchema {
   // Checks `value` against the declaration of `name`; returns "" when it is valid, otherwise
   // what was expected (e.g. "expected an integer in [0, 64], got 100").
   std::string check(const std::string& name, const Json& value) const;
-  // Parses a command-line string ("true", "4", "0.5", "aces") into a typed JSON value.
+  // Parses a command-line string ("true", "4", "0.5", "aces", "ref.exr") into a typed JSON
+  // value.
   Json parseText(const std::string& name, const std::string& text) const;
 
  private:

@@ -5,6 +5,7 @@
 #include <vulkan/vulkan.h>
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -164,8 +165,18 @@ class ExecuteContext {
   void prepare(Texture& texture, const ResourceState& state, bool discard = false) const;
   void prepare(Buffer& buffer, const ResourceState& state) const;
 
+  // Ends a stage of this pass named `name` (copied): a GPU timestamp after the commands
+  // recorded so far, so the stage spans from the previous mark (or the pass's start) to here.
+  // Graph::lastTimings() reports each pass's stages, in order, in PassTiming::stages. A frame
+  // holds at most kMaxStageMarks marks over all passes; later ones are dropped (with one
+  // warning on stderr per graph). Without device timestamps a mark does nothing.
+  void markStage(const char* name) const {
+    if (markStage_) markStage_(name);
+  }
+
  private:
   friend class Graph;
+  std::function<void(const char*)> markStage_;
   struct Binding {
     std::string port;
     Texture* texture = nullptr;
