@@ -336,6 +336,8 @@ void ShaderProgram::setConstants(const Params& params) {
       case ParamType::Choice:
         setConstant(m.name, params.getChoiceIndex(m.name));
         break;
+      case ParamType::Path:
+        break;  // a file name is no shader constant
     }
   }
 }
