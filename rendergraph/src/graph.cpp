@@ -181,20 +181,9 @@ bool Graph::setParam(const std::string& passName, const std::string& param, cons
                          [&](const GraphDesc::Pass& p) { return p.name == passName; });
   if (it == desc_.passes.end()) throw Error("graph has no pass '" + passName + "'");
   const PassInfo* info = impl_->registry.find(it->type);
-  const ParamDesc* declared = info ? info->schema.find(param) : nullptr;
-  std::string where = impl_->file + ": " + it->path + ".params." + param + ": ";
-  if (!declared) {
-    std::string known;
-    if (info) {
-      for (const ParamDesc& d : info->schema.params())
-        known += (known.empty() ? "" : ", ") + d.name;
-    }
-    throw Error(where + "unknown parameter (expected one of: " + known + ")");
-  }
-  std::string problem = info->schema.check(param, value);
-  if (!problem.empty()) throw Error(where + problem);
-  Json stored = value;
-  if (declared->type == ParamType::Int) stored = int(value.get<double>());
+  if (!info) throw Error("pass '" + passName + "' has an unregistered type '" + it->type + "'");
+  Json stored = info->schema.accept(param, value, impl_->file + ": " + it->path + ".params");
+  const ParamDesc* declared = info->schema.find(param);
   // The host's relative path is relative to its working directory, not to the graph file:
   // stored absolute so a rebuild (resize, a recompiling parameter) reads the same file.
   if (declared->type == ParamType::Path && !value.get_ref<const std::string&>().empty())

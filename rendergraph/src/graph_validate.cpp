@@ -73,13 +73,10 @@ void Graph::Impl::build(const GraphDesc& desc) {
                                  ")");
     }
     const ParamSchema& schema = registry.find(p.type)->schema;
-    for (const auto& [key, value] : p.params.items()) {
-      std::string problem = schema.check(key, value);
-      if (!problem.empty()) fail(p.path + ".params." + key, problem);
-    }
     Node n;
     n.desc = p;
-    n.pass = registry.create(p.type, p.name, resolvePaths(schema, p.params, desc.file));
+    n.pass = registry.create(p.type, p.name, resolvePaths(schema, p.params, desc.file),
+                             file + ": " + p.path + ".params");
     n.pass->reflect(n.reflection);
     for (const PortDesc& port : n.reflection.ports()) {
       if (port.direction != PortDirection::Input && port.kind == ResourceKind::Texture &&

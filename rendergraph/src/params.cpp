@@ -190,6 +190,13 @@ std::string Params::getString(const std::string& name) const {
   return get(name).get<std::string>();
 }
 
+Json ParamSchema::accept(const std::string& name, const Json& value,
+                         const std::string& where) const {
+  std::string problem = check(name, value);
+  if (!problem.empty()) throw Error(where + (where.empty() ? "" : ".") + name + ": " + problem);
+  return find(name)->type == ParamType::Int ? Json(int64_t(value.get<double>())) : value;
+}
+
 uint32_t Params::getChoiceIndex(const std::string& name) const {
   const ParamDesc* d = schema_ ? schema_->find(name) : nullptr;
   if (!d || d->type != ParamType::Choice) throw Error(name + ": not a choice parameter");
@@ -200,11 +207,7 @@ uint32_t Params::getChoiceIndex(const std::string& name) const {
 }
 
 void Params::set(const std::string& name, Json value) {
-  if (schema_) {
-    std::string problem = schema_->check(name, value);
-    if (!problem.empty()) throw Error(name + ": " + problem);
-  }
-  values_[name] = std::move(value);
+  values_[name] = schema_ ? schema_->accept(name, value, "") : std::move(value);
 }
 
 }  // namespace guidegraph

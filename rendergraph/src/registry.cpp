@@ -118,18 +118,14 @@ std::vector<const PassInfo*> PassRegistry::all() const {
 }
 
 std::unique_ptr<RenderPass> PassRegistry::create(const std::string& type, const std::string& name,
-                                                 const Json& params) const {
+                                                 const Json& params, std::string where) const {
   const PassInfo* info = find(type);
   if (!info) throw Error("unknown pass type '" + type + "'");
   Json values = Json::object();
   for (const ParamDesc& p : info->schema.params()) values[p.name] = p.defaultValue;
-  for (const auto& [key, value] : params.items()) {
-    std::string problem = info->schema.check(key, value);
-    if (!problem.empty()) throw Error(name + ".params." + key + ": " + problem);
-    // Integers given as 4.0 are stored as integers, so getInt and docs agree.
-    const ParamDesc* desc = info->schema.find(key);
-    values[key] = desc->type == ParamType::Int ? Json(int64_t(value.get<double>())) : value;
-  }
+  if (where.empty()) where = name + ".params";
+  for (const auto& [key, value] : params.items())
+    values[key] = info->schema.accept(key, value, where);
   std::unique_ptr<RenderPass> pass = info->factory();
   pass->name_ = name;
   pass->type_ = type;

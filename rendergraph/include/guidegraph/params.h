@@ -51,6 +51,10 @@ class ParamSchema {
   // Checks `value` against the declaration of `name`; returns "" when it is valid, otherwise
   // what was expected (e.g. "expected an integer in [0, 64], got 100").
   std::string check(const std::string& name, const Json& value) const;
+  // `value` as a pass keeps it, the one gate every way in passes through (graph file, command
+  // line, Graph::setParam, Params::set): checked, or Error("<where>.<name>: <what was
+  // expected>"), and integers given as 4.0 kept as 4.
+  Json accept(const std::string& name, const Json& value, const std::string& where) const;
   // Parses a command-line string ("true", "4", "0.5", "aces", "ref.exr") into a typed JSON
   // value.
   Json parseText(const std::string& name, const std::string& text) const;

@@ -58,9 +58,11 @@ class PassRegistry {
   const PassInfo* find(const std::string& type) const;
   std::vector<const PassInfo*> all() const;
 
-  // Creates a pass with validated params (defaults filled in).
+  // Creates a pass with validated params (defaults filled in). A value that does not fit its
+  // declaration is an Error "<where>.<param>: <what was expected>"; `where` defaults to
+  // "<name>.params".
   std::unique_ptr<RenderPass> create(const std::string& type, const std::string& name,
-                                     const Json& params) const;
+                                     const Json& params, std::string where = "") const;
 
  private:
   std::map<std::string, PassInfo> passes_;
