@@ -176,8 +176,8 @@ class ErrorMeasure : public RenderPass {
     for (ComputeProgram* p : stages()) {
       p->setConstants(params());
       ctx.bind(*p);
-      for (const char* side : {"width", "height"})
-        if (p->hasConstant(side)) p->setConstant(side, side[0] == 'w' ? w : h);
+      if (p->hasConstant("width")) p->setConstant("width", w);
+      if (p->hasConstant("height")) p->setConstant("height", h);
     }
     select_->setConstant("toneMapKnee", flipToneMapKnee());
     vertical_->setConstant("cmax", flipMaxColorDistance());

@@ -133,14 +133,15 @@ class SVGF : public RenderPass {
     for (ComputeProgram* p :
          {pack_.get(), reproject_.get(), variance_.get(), varianceFeedback_.get(), atrous_.get(),
           atrousFeedback_.get(), modulate_.get()}) {
+      // Push constants carry the parameters' names (alphaColor, phiColor, ...); bind sets the
+      // pass's own ports, and the stages' intermediates are set below.
       p->setConstants(params());
-      ctx.bind(*p);  // the pass's own ports; the stages' intermediates are set below
+      ctx.bind(*p);
     }
     pack_->set("packedOut", surface);
     pack_->dispatch(ctx.cmd, w, h);
     ctx.markStage("pack");
 
-    // The shaders' push constants carry the parameters' names (alphaColor, phiColor, ...).
     reproject_->setConstant("maxHistory", kMaxHistory);
     reproject_->setConstant("historyValid", historyValid_ ? 1 : 0);
     reproject_->set("surfaceCur", surface);

@@ -283,27 +283,31 @@ void ShaderProgram::setConstant(const std::string& member, double value) {
   setConstant(member, {value});
 }
 
+const PushConstantMember* ShaderProgram::findConstant(const std::string& member) const {
+  for (const PushConstantMember& m : reflection_.pushConstants)
+    if (m.name == member) return &m;
+  return nullptr;
+}
+
 bool ShaderProgram::hasConstant(const std::string& member) const {
-  return std::any_of(reflection_.pushConstants.begin(), reflection_.pushConstants.end(),
-                     [&](const PushConstantMember& m) { return m.name == member; });
+  return findConstant(member) != nullptr;
 }
 
 void ShaderProgram::setConstant(const std::string& member,
                                 std::initializer_list<double> components) {
-  auto it = std::find_if(reflection_.pushConstants.begin(), reflection_.pushConstants.end(),
-                         [&](const PushConstantMember& m) { return m.name == member; });
-  if (it == reflection_.pushConstants.end())
-    throw Error(name_ + ": no push constant named '" + member + "'");
-  if (components.size() != it->components)
-    throw Error(name_ + ": push constant '" + member + "' has " + std::to_string(it->components) +
-                " components; " + std::to_string(components.size()) + " given");
-  uint8_t* at = constants_.data() + it->offset;
+  const PushConstantMember* constant = findConstant(member);
+  if (!constant) throw Error(name_ + ": no push constant named '" + member + "'");
+  if (components.size() != constant->components)
+    throw Error(name_ + ": push constant '" + member + "' has " +
+                std::to_string(constant->components) + " components; " +
+                std::to_string(components.size()) + " given");
+  uint8_t* at = constants_.data() + constant->offset;
   for (double value : components) {
-    if (it->kind == PushConstantMember::Kind::Float) {
+    if (constant->kind == PushConstantMember::Kind::Float) {
       float f = float(value);
       std::memcpy(at, &f, 4);
     } else {
-      bool isUint = it->kind == PushConstantMember::Kind::Uint;
+      bool isUint = constant->kind == PushConstantMember::Kind::Uint;
       double lowest = isUint ? 0.0 : -2147483648.0;
       double highest = isUint ? 4294967295.0 : 2147483647.0;
       if (value != std::floor(value) || value < lowest || value > highest)

@@ -166,6 +166,7 @@ class ShaderProgram {
   void growPool(PoolSet& set);
   VkSampler sampler();
   size_t indexOf(const std::string& name, VkDescriptorType a, VkDescriptorType b) const;
+  const PushConstantMember* findConstant(const std::string& member) const;
 };
 
 class ComputeProgram : public ShaderProgram {
