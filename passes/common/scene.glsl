@@ -1,5 +1,6 @@
 // The scene as GpuScene uploads it (rendergraph/scene/src/gpu_scene.cpp mirrors these
-// structs), BVH traversal and surface reconstruction. Bindings 20 and up belong to the scene;
+// structs), ray tracing (the BVH walk, or VK_KHR_ray_query with SCENE_RAY_QUERY) and surface
+// reconstruction. Bindings 20 and up belong to the scene;
 // passes use lower ones. Features compile in only where the scene has them (HAS_* defines).
 #ifndef GUIDEGRAPH_SCENE_GLSL
 #define GUIDEGRAPH_SCENE_GLSL
@@ -94,21 +95,31 @@ layout(binding = 20, std430) readonly buffer SceneInfoBuffer {
 #extension GL_EXT_buffer_reference_uvec2 : require
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer VertexArray { SceneVertex v[]; };
 layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer TriangleArray { uvec4 t[]; };
-layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer BvhNodeArray { BvhNode n[]; };
-layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer BvhTriangleArray { BvhTriangle t[]; };
 SceneVertex sceneVertex(uint i) { return VertexArray(sceneInfo.addresses[0].xy).v[i]; }
 uvec4 sceneTriangle(uint i) { return TriangleArray(sceneInfo.addresses[0].zw).t[i]; }
+#ifndef SCENE_RAY_QUERY
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer BvhNodeArray { BvhNode n[]; };
+layout(buffer_reference, std430, buffer_reference_align = 16) readonly buffer BvhTriangleArray { BvhTriangle t[]; };
 BvhNode bvhNode(uint i) { return BvhNodeArray(sceneInfo.addresses[1].xy).n[i]; }
 BvhTriangle bvhTriangle(uint i) { return BvhTriangleArray(sceneInfo.addresses[1].zw).t[i]; }
+#endif
 #else
 layout(binding = 21, std430) readonly buffer Vertices { SceneVertex v[]; } vertices;
 layout(binding = 22, std430) readonly buffer Triangles { uvec4 t[]; } triangles;  // i0 i1 i2 material
-layout(binding = 23, std430) readonly buffer BvhNodes { BvhNode n[]; } bvhNodes;
-layout(binding = 24, std430) readonly buffer BvhTriangles { BvhTriangle t[]; } bvhTriangles;
 SceneVertex sceneVertex(uint i) { return vertices.v[i]; }
 uvec4 sceneTriangle(uint i) { return triangles.t[i]; }
+#ifndef SCENE_RAY_QUERY
+layout(binding = 23, std430) readonly buffer BvhNodes { BvhNode n[]; } bvhNodes;
+layout(binding = 24, std430) readonly buffer BvhTriangles { BvhTriangle t[]; } bvhTriangles;
 BvhNode bvhNode(uint i) { return bvhNodes.n[i]; }
 BvhTriangle bvhTriangle(uint i) { return bvhTriangles.t[i]; }
+#endif
+#endif
+#ifdef SCENE_RAY_QUERY
+// The driver's acceleration structures (GpuScene builds them where the device has ray
+// queries) replace the BVH's buffers.
+#extension GL_EXT_ray_query : require
+layout(binding = 33) uniform accelerationStructureEXT sceneAccel;
 #endif
 layout(binding = 25, std430) readonly buffer Materials { Material m[]; } materials;
 #if defined(HAS_TEXTURES) || defined(HAS_ALPHA_MASK) || defined(HAS_NORMAL_MAPS)
@@ -184,6 +195,36 @@ float slab(vec3 origin, vec3 invDirection, vec3 lo, vec3 hi, float tMax) {
   return enter <= leave ? enter : kInfinity;
 }
 
+#ifdef SCENE_RAY_QUERY
+
+// Closest hit when anyHit is false; otherwise returns at the first hit (shadow rays). As in the
+// BVH walk below, only hits beyond the origin count (tMin is the least positive distance).
+// Alpha-masked triangles are candidates the shader accepts or rejects; the geometry is
+// opaque, and no candidate is reported, when the scene has no masks.
+bool traceScene(vec3 origin, vec3 direction, float tMax, bool anyHit, out Hit hit) {
+  hit.t = tMax;
+  hit.barycentrics = vec2(0.0);
+  hit.triangle = 0xffffffffu;
+  uint flags = anyHit ? gl_RayFlagsTerminateOnFirstHitEXT : gl_RayFlagsNoneEXT;
+  rayQueryEXT query;
+  rayQueryInitializeEXT(query, sceneAccel, flags, 0xffu, origin, 1e-37, direction, tMax);
+  while (rayQueryProceedEXT(query)) {
+    uint triangle = uint(rayQueryGetIntersectionPrimitiveIndexEXT(query, false));
+    if (!alphaRejects(triangle, rayQueryGetIntersectionBarycentricsEXT(query, false))) {
+      rayQueryConfirmIntersectionEXT(query);
+    }
+  }
+  if (rayQueryGetIntersectionTypeEXT(query, true) == gl_RayQueryCommittedIntersectionNoneEXT) {
+    return false;
+  }
+  hit.t = rayQueryGetIntersectionTEXT(query, true);
+  hit.barycentrics = rayQueryGetIntersectionBarycentricsEXT(query, true);
+  hit.triangle = uint(rayQueryGetIntersectionPrimitiveIndexEXT(query, true));
+  return true;
+}
+
+#else
+
 #define BVH_STACK_SIZE 64
 
 // Closest hit when anyHit is false; otherwise returns at the first hit (shadow rays).
@@ -234,6 +275,8 @@ bool traceScene(vec3 origin, vec3 direction, float tMax, bool anyHit, out Hit hi
   }
   return hit.triangle != 0xffffffffu;
 }
+
+#endif
 
 bool occluded(vec3 origin, vec3 direction, float tMax) {
   Hit hit;

@@ -2,6 +2,7 @@
 # GpuScene, the SceneResources (a core interface) a graph renders. Shared like the core, whose
 # Device, buffers and programs it uses.
 add_library(guidegraph_scene SHARED
+  src/acceleration_structure.cpp
   src/bvh.cpp
   src/environment.cpp
   src/gltf_accessors.cpp

@@ -37,6 +37,51 @@ bool hasInstanceExtension(const char* name) {
   });
 }
 
+bool hasDeviceExtension(VkPhysicalDevice physicalDevice, const char* name) {
+  uint32_t count = 0;
+  vkEnumerateDeviceExtensionProperties(physicalDevice, nullptr, &count, nullptr);
+  std::vector<VkExtensionProperties> extensions(count);
+  vkEnumerateDeviceExtensionProperties(physicalDevice, nullptr, &count, extensions.data());
+  return std::any_of(extensions.begin(), extensions.end(), [&](const VkExtensionProperties& e) {
+    return std::strcmp(e.extensionName, name) == 0;
+  });
+}
+
+const char* const kRayQueryExtensions[] = {VK_KHR_ACCELERATION_STRUCTURE_EXTENSION_NAME,
+                                           VK_KHR_RAY_QUERY_EXTENSION_NAME,
+                                           VK_KHR_DEFERRED_HOST_OPERATIONS_EXTENSION_NAME};
+
+enum class TracingMode { Auto, Bvh, RayQuery };
+
+struct Tracing {
+  TracingMode mode;
+  std::string label;  // where the choice came from, for errors
+};
+
+// Whether shaders trace with ray queries on a device that has them. "auto" uses them on GPUs
+// only: on lavapipe (Mesa 25.0) they measured 2-6x slower than the storage-buffer BVH on the
+// shipped Sponza and shader ball, whose driver-built trees are poorer than our SAH BVH
+// (docs/results/performance.md).
+bool wantsRayQuery(TracingMode mode, const VkPhysicalDeviceProperties& properties) {
+  if (mode == TracingMode::Auto) return properties.deviceType != VK_PHYSICAL_DEVICE_TYPE_CPU;
+  return mode == TracingMode::RayQuery;
+}
+
+// DeviceOptions::tracing, else GUIDEGRAPH_TRACING, else auto.
+Tracing tracingOf(const DeviceOptions& options) {
+  std::string value = options.tracing;
+  std::string label = options.tracingName.empty() ? "DeviceOptions::tracing" : options.tracingName;
+  if (value.empty()) {
+    const char* env = std::getenv("GUIDEGRAPH_TRACING");
+    value = env ? env : "auto";
+    label = "GUIDEGRAPH_TRACING";
+  }
+  if (value == "auto") return {TracingMode::Auto, label};
+  if (value == "bvh") return {TracingMode::Bvh, label};
+  if (value == "ray-query") return {TracingMode::RayQuery, label};
+  throw Error(label + " '" + value + "': expected auto, bvh or ray-query");
+}
+
 std::string deviceTypeName(VkPhysicalDeviceType type) {
   switch (type) {
     case VK_PHYSICAL_DEVICE_TYPE_DISCRETE_GPU:
@@ -64,7 +109,25 @@ VkBool32 VKAPI_CALL Device::debugCallback(VkDebugUtilsMessageSeverityFlagBitsEXT
   return VK_FALSE;
 }
 
-DeviceFeatures::DeviceFeatures(VkPhysicalDevice physicalDevice) {
+bool supportsRayQuery(VkPhysicalDevice physicalDevice) {
+  for (const char* name : kRayQueryExtensions) {
+    if (!hasDeviceExtension(physicalDevice, name)) return false;
+  }
+  VkPhysicalDeviceRayQueryFeaturesKHR rayQuery{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_RAY_QUERY_FEATURES_KHR};
+  VkPhysicalDeviceAccelerationStructureFeaturesKHR accelerationStructure{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_ACCELERATION_STRUCTURE_FEATURES_KHR};
+  accelerationStructure.pNext = &rayQuery;
+  VkPhysicalDeviceVulkan12Features vulkan12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
+  vulkan12.pNext = &accelerationStructure;
+  VkPhysicalDeviceFeatures2 features2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
+  features2.pNext = &vulkan12;
+  vkGetPhysicalDeviceFeatures2(physicalDevice, &features2);
+  return rayQuery.rayQuery && accelerationStructure.accelerationStructure &&
+         vulkan12.bufferDeviceAddress;
+}
+
+DeviceFeatures::DeviceFeatures(VkPhysicalDevice physicalDevice, bool rayQuery) {
   VkPhysicalDeviceFeatures supported{};
   vkGetPhysicalDeviceFeatures(physicalDevice, &supported);
   VkPhysicalDeviceVulkan13Features supported13{
@@ -89,6 +152,12 @@ DeviceFeatures::DeviceFeatures(VkPhysicalDevice physicalDevice) {
   vulkan12.bufferDeviceAddress = supported12.bufferDeviceAddress;
   vulkan13.synchronization2 = VK_TRUE;
   vulkan13.dynamicRendering = VK_TRUE;
+  if (rayQuery && supportsRayQuery(physicalDevice)) {
+    rayQuery_ = true;
+    accelerationStructure.accelerationStructure = VK_TRUE;
+    rayQueryFeatures.rayQuery = VK_TRUE;
+    extensions_.assign(std::begin(kRayQueryExtensions), std::end(kRayQueryExtensions));
+  }
   chain();
 }
 
@@ -96,7 +165,11 @@ DeviceFeatures& DeviceFeatures::operator=(const DeviceFeatures& other) {
   features2 = other.features2;
   vulkan12 = other.vulkan12;
   vulkan13 = other.vulkan13;
+  accelerationStructure = other.accelerationStructure;
+  rayQueryFeatures = other.rayQueryFeatures;
   missing_ = other.missing_;
+  rayQuery_ = other.rayQuery_;
+  extensions_ = other.extensions_;
   chain();
   return *this;
 }
@@ -104,7 +177,9 @@ DeviceFeatures& DeviceFeatures::operator=(const DeviceFeatures& other) {
 VkPhysicalDeviceFeatures2* DeviceFeatures::chain() {
   features2.pNext = &vulkan12;
   vulkan12.pNext = &vulkan13;
-  vulkan13.pNext = nullptr;
+  vulkan13.pNext = rayQuery_ ? &accelerationStructure : nullptr;
+  accelerationStructure.pNext = &rayQueryFeatures;
+  rayQueryFeatures.pNext = nullptr;
   return &features2;
 }
 
@@ -236,12 +311,18 @@ Device::Device(const DeviceOptions& options)
   }
   if (!found) throw Error("device " + name() + " has no queue with graphics and compute");
 
-  DeviceFeatures features(physicalDevice_);
+  Tracing tracing = tracingOf(options);
+  if (tracing.mode == TracingMode::RayQuery && !supportsRayQuery(physicalDevice_)) {
+    throw Error(tracing.label + "=ray-query but device " + name() +
+                " lacks VK_KHR_ray_query or VK_KHR_acceleration_structure (use auto or bvh)");
+  }
+  DeviceFeatures features(physicalDevice_, wantsRayQuery(tracing.mode, properties_));
   if (!features.missing().empty()) {
     throw Error("device " + name() + " lacks " + features.missing());
   }
   float64_ = features.features2.features.shaderFloat64;
   bufferDeviceAddress_ = features.vulkan12.bufferDeviceAddress;
+  rayQuery_ = features.rayQuery();
 
   float priority = 1.0f;
   VkDeviceQueueCreateInfo queueInfo{VK_STRUCTURE_TYPE_DEVICE_QUEUE_CREATE_INFO};
@@ -252,6 +333,8 @@ Device::Device(const DeviceOptions& options)
   deviceInfo.pNext = features.chain();
   deviceInfo.queueCreateInfoCount = 1;
   deviceInfo.pQueueCreateInfos = &queueInfo;
+  deviceInfo.enabledExtensionCount = uint32_t(features.extensions().size());
+  deviceInfo.ppEnabledExtensionNames = features.extensions().data();
   vkCheck(vkCreateDevice(physicalDevice_, &deviceInfo, nullptr, &device_), "vkCreateDevice");
   vkGetDeviceQueue(device_, queueFamily_, 0, &queue_);
   createCommandPool();
@@ -290,7 +373,7 @@ Device::Device(const ExternalDevice& external, const DeviceOptions& options)
   }
 
   // Read what the host enabled from its vkCreateDevice chain.
-  bool sync2 = false, dynamicRendering = false;
+  bool sync2 = false, dynamicRendering = false, rayQuery = false, accelerationStructure = false;
   for (auto* s = static_cast<const VkBaseInStructure*>(external.enabledFeatures); s; s = s->pNext) {
     if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2) {
       float64_ = reinterpret_cast<const VkPhysicalDeviceFeatures2*>(s)->features.shaderFloat64;
@@ -309,8 +392,22 @@ Device::Device(const ExternalDevice& external, const DeviceOptions& options)
       dynamicRendering =
           dynamicRendering ||
           reinterpret_cast<const VkPhysicalDeviceDynamicRenderingFeatures*>(s)->dynamicRendering;
+    } else if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_RAY_QUERY_FEATURES_KHR) {
+      rayQuery = reinterpret_cast<const VkPhysicalDeviceRayQueryFeaturesKHR*>(s)->rayQuery;
+    } else if (s->sType == VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_ACCELERATION_STRUCTURE_FEATURES_KHR) {
+      accelerationStructure =
+          reinterpret_cast<const VkPhysicalDeviceAccelerationStructureFeaturesKHR*>(s)
+              ->accelerationStructure;
     }
   }
+  Tracing tracing = tracingOf(options);
+  bool hostEnabledRayQuery = rayQuery && accelerationStructure && bufferDeviceAddress_;
+  if (tracing.mode == TracingMode::RayQuery && !hostEnabledRayQuery) {
+    throw Error("ExternalDevice: " + tracing.label +
+                "=ray-query, but the device was created without the rayQuery and "
+                "accelerationStructure features (and bufferDeviceAddress)");
+  }
+  rayQuery_ = hostEnabledRayQuery && wantsRayQuery(tracing.mode, properties_);
   if (external.enabledFeatures && (!sync2 || !dynamicRendering)) {
     throw Error("ExternalDevice: the device was created without " +
                 std::string(!sync2 ? "synchronization2" : "") +

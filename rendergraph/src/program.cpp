@@ -107,6 +107,7 @@ ShaderReflection reflectSpirv(const std::vector<uint32_t>& spirv, const std::str
       {SPVC_RESOURCE_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
       {SPVC_RESOURCE_TYPE_STORAGE_IMAGE, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE},
       {SPVC_RESOURCE_TYPE_SAMPLED_IMAGE, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
+      {SPVC_RESOURCE_TYPE_ACCELERATION_STRUCTURE, VK_DESCRIPTOR_TYPE_ACCELERATION_STRUCTURE_KHR},
   };
   for (const Kind& kind : kinds) {
     const spvc_reflected_resource* list = nullptr;
@@ -172,6 +173,7 @@ ShaderReflection reflectSpirv(const std::vector<uint32_t>& spirv, const std::str
 struct ShaderProgram::Bound {
   Texture* texture = nullptr;
   Buffer* buffer = nullptr;
+  VkAccelerationStructureKHR accelerationStructure = VK_NULL_HANDLE;
 };
 
 ShaderProgram::ShaderProgram(Device& device, std::string name, VkPipelineBindPoint bindPoint,
@@ -271,6 +273,12 @@ void ShaderProgram::set(const std::string& name, Buffer& buffer) {
   bound_[i]->texture = nullptr;
 }
 
+void ShaderProgram::set(const std::string& name, VkAccelerationStructureKHR accelerationStructure) {
+  size_t i = indexOf(name, VK_DESCRIPTOR_TYPE_ACCELERATION_STRUCTURE_KHR,
+                     VK_DESCRIPTOR_TYPE_ACCELERATION_STRUCTURE_KHR);
+  bound_[i]->accelerationStructure = accelerationStructure;
+}
+
 void ShaderProgram::setConstantBytes(const void* data, uint32_t size) {
   if (size != reflection_.pushConstantSize) {
     throw Error(name_ + ": push constants are " + std::to_string(reflection_.pushConstantSize) +
@@ -368,6 +376,8 @@ void ShaderProgram::prepareResources(VkCommandBuffer cmd) {
       transitionTexture(cmd, *bound_[i]->texture, state);
     } else if (bound_[i]->buffer) {
       transitionBuffer(cmd, *bound_[i]->buffer, state);
+    } else if (bound_[i]->accelerationStructure) {
+      // Built and made visible (submitAndWait) when the scene was uploaded.
     } else {
       throw Error(name_ + ": descriptor '" + binding.name + "' was not bound before use");
     }
@@ -403,6 +413,7 @@ void ShaderProgram::bindState(VkCommandBuffer cmd) {
     std::vector<VkWriteDescriptorSet> writes(bound_.size());
     std::vector<VkDescriptorImageInfo> images(bound_.size());
     std::vector<VkDescriptorBufferInfo> buffers(bound_.size());
+    std::vector<VkWriteDescriptorSetAccelerationStructureKHR> accelerationStructures(bound_.size());
     for (size_t i = 0; i < bound_.size(); ++i) {
       const ShaderBinding& binding = reflection_.bindings[i];
       VkWriteDescriptorSet& w = writes[i];
@@ -415,6 +426,12 @@ void ShaderProgram::bindState(VkCommandBuffer cmd) {
         Texture& t = *bound_[i]->texture;
         images[i] = {t.sampler ? t.sampler : sampler(), t.view, VK_IMAGE_LAYOUT_GENERAL};
         w.pImageInfo = &images[i];
+      } else if (bound_[i]->accelerationStructure) {
+        VkWriteDescriptorSetAccelerationStructureKHR& a = accelerationStructures[i];
+        a = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET_ACCELERATION_STRUCTURE_KHR};
+        a.accelerationStructureCount = 1;
+        a.pAccelerationStructures = &bound_[i]->accelerationStructure;
+        w.pNext = &a;
       } else {
         buffers[i] = {bound_[i]->buffer->buffer, 0, VK_WHOLE_SIZE};
         w.pBufferInfo = &buffers[i];

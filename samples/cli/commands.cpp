@@ -77,6 +77,8 @@ DeviceOptions deviceOptions(const CommonOptions& common) {
   options.synchronizationValidation = common.validate;
   options.selection = common.device;
   options.selectionName = "--device";
+  options.tracing = common.tracing;
+  options.tracingName = "--tracing";
   return options;
 }
 
@@ -284,6 +286,7 @@ int render(const CommonOptions& common, const RenderOptions& options) {
   Json timings;
   timings["command"] = options.commandLine;
   timings["device"] = device.name();
+  timings["tracing"] = device.usesRayQuery() ? "ray-query" : "bvh";
   timings["graph"] = options.graph;
   timings["scene"] = options.scene;
   timings["seed"] = options.seed;

@@ -16,6 +16,7 @@ struct CommonOptions {
   std::vector<std::string> pluginDirs;
   bool validate = false;
   std::string device;
+  std::string tracing;  // auto, bvh or ray-query (DeviceOptions::tracing)
 };
 
 struct RenderOptions {

@@ -71,6 +71,8 @@ int main(int argc, char** argv) {
     cmd->add_flag("--validate", common.validate,
                   "enable Vulkan validation; any message makes the command fail");
     cmd->add_option("--device", common.device, "auto, gpu, lavapipe or a device index");
+    cmd->add_option("--tracing", common.tracing,
+                    "auto (ray queries on a GPU that has them, else the BVH), bvh or ray-query");
   };
 
   RenderOptions render;

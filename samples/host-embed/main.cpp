@@ -158,6 +158,9 @@ struct HostVulkan {
     deviceInfo.pNext = features->chain();
     deviceInfo.queueCreateInfoCount = 1;
     deviceInfo.pQueueCreateInfos = &queueInfo;
+    // Ray queries, where the device has them, need their extensions enabled too.
+    deviceInfo.enabledExtensionCount = uint32_t(features->extensions().size());
+    deviceInfo.ppEnabledExtensionNames = features->extensions().data();
     check(vkCreateDevice(physical, &deviceInfo, nullptr, &device), "vkCreateDevice");
     vkGetDeviceQueue(device, family, 0, &queue);
   }

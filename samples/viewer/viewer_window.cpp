@@ -130,13 +130,14 @@ void Viewer::createVulkan() {
   queueInfo.queueFamilyIndex = v.family;
   queueInfo.queueCount = 1;
   queueInfo.pQueuePriorities = &priority;
-  const char* swapchainExtension = VK_KHR_SWAPCHAIN_EXTENSION_NAME;
+  std::vector<const char*> deviceExtensions = v.features->extensions();
+  deviceExtensions.push_back(VK_KHR_SWAPCHAIN_EXTENSION_NAME);
   VkDeviceCreateInfo deviceInfo{VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO};
   deviceInfo.pNext = v.features->chain();
   deviceInfo.queueCreateInfoCount = 1;
   deviceInfo.pQueueCreateInfos = &queueInfo;
-  deviceInfo.enabledExtensionCount = 1;
-  deviceInfo.ppEnabledExtensionNames = &swapchainExtension;
+  deviceInfo.enabledExtensionCount = uint32_t(deviceExtensions.size());
+  deviceInfo.ppEnabledExtensionNames = deviceExtensions.data();
   check(vkCreateDevice(v.physical, &deviceInfo, nullptr, &v.device), "vkCreateDevice");
   vkGetDeviceQueue(v.device, v.family, 0, &v.queue);
 

@@ -31,6 +31,13 @@ struct DeviceOptions {
   // per-frame state (descriptor sets, timestamp queries) of frame N - framesInFlight, which
   // must have completed. Graph::execute() waits for each frame and works with any value.
   uint32_t framesInFlight = 1;
+  // How shaders find ray hits: "auto" (VK_KHR_ray_query on a GPU that offers it, else the
+  // storage-buffer BVH, which measured faster than lavapipe's ray queries), "bvh" (always the
+  // BVH) or "ray-query" (an error where the device lacks it). Empty means: the
+  // GUIDEGRAPH_TRACING environment variable, else auto.
+  std::string tracing;
+  // What errors call `tracing` (the CLI says "--tracing"); empty: "DeviceOptions::tracing".
+  std::string tracingName;
 };
 
 // Handles a host created itself. A Device adopting them uses them and destroys none of them;
@@ -47,7 +54,9 @@ struct ExternalDevice {
   // The pNext chain given to vkCreateDevice (VkPhysicalDeviceFeatures2 followed by
   // VkPhysicalDeviceVulkan11/12/13Features, in any order), so the runtime knows which optional
   // features it may use. synchronization2 and dynamicRendering must be enabled. Null: only
-  // those two are assumed. DeviceFeatures below builds a suitable chain.
+  // those two are assumed. DeviceFeatures below builds a suitable chain. Ray queries are used
+  // only where the chain enables both rayQuery and accelerationStructure (and the host enabled
+  // DeviceFeatures::extensions()).
   const void* enabledFeatures = nullptr;
 };
 
@@ -57,22 +66,38 @@ struct ExternalDevice {
 // it again as ExternalDevice::enabledFeatures. The host may enable more features in it.
 class DeviceFeatures {
  public:
-  explicit DeviceFeatures(VkPhysicalDevice physicalDevice);
+  // `rayQuery`: also enable VK_KHR_ray_query and VK_KHR_acceleration_structure where the
+  // device has them (with bufferDeviceAddress, which building needs).
+  explicit DeviceFeatures(VkPhysicalDevice physicalDevice, bool rayQuery = true);
   DeviceFeatures(const DeviceFeatures& other) { *this = other; }
   DeviceFeatures& operator=(const DeviceFeatures& other);
 
-  // Links the structs below (features2 -> vulkan12 -> vulkan13) and returns the head.
+  // Links the structs below (features2 -> vulkan12 -> vulkan13 [-> accelerationStructure ->
+  // rayQuery]) and returns the head.
   VkPhysicalDeviceFeatures2* chain();
   // Empty when the physical device has every required feature, else what it lacks.
   const std::string& missing() const { return missing_; }
+  // Whether ray queries are enabled in the chain, and the device extensions that requires.
+  bool rayQuery() const { return rayQuery_; }
+  const std::vector<const char*>& extensions() const { return extensions_; }
 
   VkPhysicalDeviceFeatures2 features2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_FEATURES_2};
   VkPhysicalDeviceVulkan12Features vulkan12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
   VkPhysicalDeviceVulkan13Features vulkan13{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
+  VkPhysicalDeviceAccelerationStructureFeaturesKHR accelerationStructure{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_ACCELERATION_STRUCTURE_FEATURES_KHR};
+  VkPhysicalDeviceRayQueryFeaturesKHR rayQueryFeatures{
+      VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_RAY_QUERY_FEATURES_KHR};
 
  private:
   std::string missing_;
+  bool rayQuery_ = false;
+  std::vector<const char*> extensions_;
 };
+
+// Whether a device could trace with ray queries (its extensions and features), before any
+// device is created: what DeviceOptions::tracing "auto" chooses by.
+bool supportsRayQuery(VkPhysicalDevice physicalDevice);
 
 struct ValidationMessage {
   std::string severity;
@@ -102,6 +127,10 @@ class Device {
   double timestampPeriodNs() const { return timestampPeriodNs_; }
   bool supportsFloat64() const { return float64_; }
   bool supportsBufferDeviceAddress() const { return bufferDeviceAddress_; }
+  // True when shaders trace with VK_KHR_ray_query against acceleration structures (the scene
+  // builds them); false when they walk the storage-buffer BVH. See DeviceOptions::tracing; a
+  // device adopted from a host uses ray queries only where the host enabled them.
+  bool usesRayQuery() const { return rayQuery_; }
   bool validationEnabled() const { return validation_; }
   // False for a Device adopted from a host: it destroys neither the device nor the instance.
   bool ownsHandles() const { return ownsHandles_; }
@@ -158,6 +187,7 @@ class Device {
   double timestampPeriodNs_ = 0.0;
   bool float64_ = false;
   bool bufferDeviceAddress_ = false;
+  bool rayQuery_ = false;
   bool validation_ = false;
   bool ownsHandles_ = true;
   uint32_t framesInFlight_ = 1;

@@ -106,6 +106,8 @@ class ShaderProgram {
 
   void set(const std::string& name, Texture& texture);
   void set(const std::string& name, Buffer& buffer);
+  // A top-level acceleration structure (accelerationStructureEXT), built before the frame.
+  void set(const std::string& name, VkAccelerationStructureKHR accelerationStructure);
   template <typename T>
   void setConstants(const T& constants) {
     setConstantBytes(&constants, sizeof(T));

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstring>
 
+#include "acceleration_structure.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
 #include "guidegraph/sampling_tables.h"
@@ -184,9 +185,19 @@ GpuScene::GpuScene(Device& device, std::shared_ptr<const Scene> scene,
       upload("vertices", s.vertices.data(), s.vertices.size() * sizeof(Vertex), useAddresses_);
   Buffer& triangleBuffer =
       upload("triangles", triangles.data(), triangles.size() * sizeof(glm::uvec4), useAddresses_);
-  Buffer& nodeBuffer = upload("bvhNodes", bvh_.nodes.data(), bvh_.nodeBytes(), useAddresses_);
-  Buffer& bvhTriangleBuffer =
-      upload("bvhTriangles", bvh_.triangles.data(), bvh_.triangleBytes(), useAddresses_);
+  // With ray queries the driver's acceleration structures replace the BVH's buffers.
+  Buffer* nodeBuffer = nullptr;
+  Buffer* bvhTriangleBuffer = nullptr;
+  if (device.usesRayQuery()) {
+    std::vector<glm::vec3> positions(s.vertices.size());
+    for (size_t i = 0; i < positions.size(); ++i) positions[i] = s.vertices[i].position;
+    accelerationStructure_ = std::make_unique<SceneAccelerationStructure>(
+        device, positions, s.indices, !features_.alphaMask);
+  } else {
+    nodeBuffer = &upload("bvhNodes", bvh_.nodes.data(), bvh_.nodeBytes(), useAddresses_);
+    bvhTriangleBuffer =
+        &upload("bvhTriangles", bvh_.triangles.data(), bvh_.triangleBytes(), useAddresses_);
+  }
   if (useAddresses_) {
     auto address = [&](const Buffer& b) {
       VkBufferDeviceAddressInfo addressInfo{VK_STRUCTURE_TYPE_BUFFER_DEVICE_ADDRESS_INFO};
@@ -194,10 +205,12 @@ GpuScene::GpuScene(Device& device, std::shared_ptr<const Scene> scene,
       uint64_t a = vkGetBufferDeviceAddress(device.handle(), &addressInfo);
       return glm::uvec2(uint32_t(a), uint32_t(a >> 32));
     };
-    glm::uvec2 v = address(vertexBuffer), t = address(triangleBuffer), n = address(nodeBuffer),
-               b = address(bvhTriangleBuffer);
+    glm::uvec2 v = address(vertexBuffer), t = address(triangleBuffer);
     info.addresses[0] = {v.x, v.y, t.x, t.y};
-    info.addresses[1] = {n.x, n.y, b.x, b.y};
+    if (nodeBuffer) {
+      glm::uvec2 n = address(*nodeBuffer), b = address(*bvhTriangleBuffer);
+      info.addresses[1] = {n.x, n.y, b.x, b.y};
+    }
   }
   upload("sceneInfo", &info, sizeof info);
   upload("materials", materials.data(), materials.size() * sizeof(GpuMaterial));
@@ -231,6 +244,7 @@ void GpuScene::setSun(const Sun& sun) {
 GpuScene::~GpuScene() {
   VkDevice dev = device_.handle();
   vkDeviceWaitIdle(dev);
+  accelerationStructure_.reset();
   for (auto& a : allocations_) {
     if (a->buffer.buffer) vkDestroyBuffer(dev, a->buffer.buffer, nullptr);
     if (a->texture.view) vkDestroyImageView(dev, a->texture.view, nullptr);
@@ -244,6 +258,7 @@ GpuScene::~GpuScene() {
 ShaderDefines GpuScene::defines() const {
   ShaderDefines defines;
   if (useAddresses_) defines["SCENE_BUFFER_ADDRESSES"] = "1";
+  if (accelerationStructure_) defines["SCENE_RAY_QUERY"] = "1";
   for (const auto& [name, value] : (forceAll_ ? SceneFeatures::forceAll() : features_).defines()) {
     defines[name] = value;
   }
@@ -342,7 +357,14 @@ Texture& GpuScene::uploadTexture(const std::string& name, Format format, uint32_
   return t;
 }
 
+double GpuScene::accelerationStructureBuildSeconds() const {
+  return accelerationStructure_ ? accelerationStructure_->buildSeconds() : 0.0;
+}
+
 void GpuScene::bind(ShaderProgram& program) const {
+  if (accelerationStructure_ && program.has("sceneAccel")) {
+    program.set("sceneAccel", accelerationStructure_->topLevel());
+  }
   for (const auto& [name, buffer] : buffers_) {
     if (program.has(name)) program.set(name, *buffer);
   }

@@ -17,6 +17,7 @@ namespace guidegraph {
 
 class Device;
 class ShaderProgram;
+class SceneAccelerationStructure;
 
 // Mirrors `SceneInfo` in passes/common/scene.glsl (std430).
 struct GpuSceneInfo {
@@ -53,10 +54,16 @@ class GpuScene : public SceneResources {
   Bounds3 bounds() const override { return scene_->bounds; }
   const Bvh& bvh() const { return bvh_; }
   double bvhBuildSeconds() const { return bvh_.stats.buildSeconds; }
+  // Whether shaders trace with ray queries (Device::usesRayQuery(): the SCENE_RAY_QUERY define
+  // and the `sceneAccel` acceleration structure) rather than walking the BVH's buffers. The
+  // BVH is built either way (the CPU reference traversal and the benches use it).
+  bool usesRayQuery() const { return accelerationStructure_ != nullptr; }
+  // Wall-clock seconds the driver took to build the acceleration structures (0 without).
+  double accelerationStructureBuildSeconds() const;
 
   // Binds every scene resource the program's shader declares (sceneInfo, vertices,
-  // triangles, bvhNodes, bvhTriangles, materials, emissiveTriangles, emissiveAlias, lights,
-  // environmentAlias, textureAtlas, environmentMap).
+  // triangles, bvhNodes, bvhTriangles or sceneAccel, materials, emissiveTriangles, emissiveAlias,
+  // lights, environmentAlias, textureAtlas, environmentMap).
   void bind(ShaderProgram& program) const override;
   Buffer* buffer(const std::string& name);
   Texture* texture(const std::string& name);
@@ -78,6 +85,7 @@ class GpuScene : public SceneResources {
   SceneFeatures features_;
   bool forceAll_ = false;
   Bvh bvh_;
+  std::unique_ptr<SceneAccelerationStructure> accelerationStructure_;
   std::vector<std::unique_ptr<Allocation>> allocations_;
   std::vector<std::pair<std::string, Buffer*>> buffers_;
   std::vector<std::pair<std::string, Texture*>> textures_;
