@@ -34,6 +34,7 @@ add_executable(guidegraph_tests
   svgf_test.cpp
   scene/bvh_tests.cpp
   tracing_test.cpp
+  gbuffer_raycast_test.cpp
   scene/error_tests.cpp
   scene/input_limits_tests.cpp
   scene/generated_scene_tests.cpp

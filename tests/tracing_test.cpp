@@ -52,7 +52,9 @@ TEST(Tracing, ChoiceFollowsTheOptionAndTheDevice) {
   EXPECT_FALSE(bvh.usesRayQuery());
   // On a CPU device auto keeps the BVH, which measured faster than lavapipe's ray queries.
   Device automatic(makeDevice("auto"));
-  if (automatic.isSoftware()) EXPECT_FALSE(automatic.usesRayQuery());
+  if (automatic.isSoftware()) {
+    EXPECT_FALSE(automatic.usesRayQuery());
+  }
   if (supportsRayQuery(bvh.physicalDevice())) {
     Device rayQuery(makeDevice("ray-query"));
     EXPECT_TRUE(rayQuery.usesRayQuery());

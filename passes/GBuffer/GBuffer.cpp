@@ -1,8 +1,12 @@
-// Rasterized G-buffer (a graphics pipeline, as the paper uses): the first hit of every pixel
-// with its material, motion vectors against the previous frame's camera and linear depth.
+// The G-buffer: the first hit of every pixel with its material, motion vectors against the
+// previous frame's camera and linear depth. Rasterized (a graphics pipeline, as the paper
+// uses) or ray cast (a compute pass tracing camera rays), with the same outputs. "auto" ray
+// casts on CPU devices when the scene has many triangles for the pixels, where it measured
+// faster (docs/results/performance.md), and rasterizes on GPUs.
 #include <memory>
 
 #include "common/gbuffer_channels.h"
+#include "guidegraph/device.h"
 #include "guidegraph/error.h"
 #include "guidegraph/registry.h"
 #include "guidegraph/scene_resources.h"
@@ -25,17 +29,34 @@ class GBuffer : public RenderPass {
   static ParamSchema schema() {
     ParamSchema s;
     s.addBool("jitter", false, "sub-pixel camera jitter (Halton 2,3), for accumulation");
+    s.addChoice("method", "auto", {"auto", "raster", "raycast"},
+                "raster: a graphics pipeline; raycast: camera rays traced in a compute pass "
+                "(the same outputs); auto: raycast on CPU devices where the scene has at least "
+                "one triangle per 8 pixels, else raster")
+        .recompiles = true;
     return s;
   }
 
   void reflect(Reflection& r) const override {
-    for (const GBufferChannel& c : kGBufferChannels)
-      r.addOutput(c.name, c.doc).format(c.format).use(TextureUse::ColorAttachment);
-    r.addInternal("depth", "depth buffer").format(Format::D32F).use(TextureUse::DepthAttachment);
+    raycast_ = raycasts(r.context());
+    for (const GBufferChannel& c : kGBufferChannels) {
+      r.addOutput(c.name, c.doc)
+          .format(c.format)
+          .use(raycast_ ? TextureUse::Storage : TextureUse::ColorAttachment);
+    }
+    if (!raycast_) {
+      r.addInternal("depth", "depth buffer").format(Format::D32F).use(TextureUse::DepthAttachment);
+    }
   }
 
   void compile(CompileContext& ctx) override {
     if (!ctx.scene) throw Error("GBuffer needs a scene (render with --scene)");
+    triangles_ = ctx.scene->triangleCount();
+    if (raycast_) {
+      raycastProgram_ = std::make_unique<ComputeProgram>(
+          ctx.device, ctx.shaders, "GBuffer/GBufferRaycast.comp", ctx.defines);
+      return;
+    }
     GraphicsProgramDesc desc;
     desc.vertexShader = "GBuffer/GBuffer.vert";
     desc.fragmentShader = "GBuffer/GBuffer.frag";
@@ -43,7 +64,6 @@ class GBuffer : public RenderPass {
     for (const GBufferChannel& c : kGBufferChannels) desc.colorFormats.push_back(c.format);
     desc.depthFormat = Format::D32F;
     program_ = std::make_unique<GraphicsProgram>(ctx.device, ctx.shaders, desc);
-    triangles_ = ctx.scene->triangleCount();
   }
 
   void execute(ExecuteContext& ctx) override {
@@ -54,6 +74,12 @@ class GBuffer : public RenderPass {
       jitterX = (halton(i, 2) - 0.5) * 2.0 / double(ctx.width);
       jitterY = (halton(i, 3) - 0.5) * 2.0 / double(ctx.height);
     }
+    if (raycast_) {
+      raycastProgram_->setConstant("jitter", {jitterX, jitterY});
+      ctx.bind(*raycastProgram_);
+      raycastProgram_->dispatch(ctx.cmd, ctx.width, ctx.height);
+      return;
+    }
     program_->setConstant("jitter", {jitterX, jitterY});
     ctx.bind(*program_);
     std::vector<Texture*> colors;
@@ -63,7 +89,20 @@ class GBuffer : public RenderPass {
   }
 
  private:
+  // `method` resolved for the graph. On lavapipe, rasterizing costs about the triangle count
+  // and ray casting about the pixel count: at 320x180 the Cornell box (32 triangles) raster
+  // takes 6 ms against 21, the shader ball (64k) 41 against 28, the Sponza (187k) 145 against
+  // 109. Without a graph (listing ports), raster.
+  bool raycasts(const ReflectContext& graph) const {
+    std::string method = params().getString("method");
+    if (method != "auto") return method == "raycast";
+    if (!graph.device || !graph.device->isSoftware() || !graph.scene) return false;
+    return uint64_t(graph.scene->triangleCount()) * 8 >= uint64_t(graph.width) * graph.height;
+  }
+
   std::unique_ptr<GraphicsProgram> program_;
+  std::unique_ptr<ComputeProgram> raycastProgram_;
+  mutable bool raycast_ = false;  // set by reflect(), which the graph calls before compile()
   uint32_t triangles_ = 0;
 };
 
@@ -71,8 +110,8 @@ class GBuffer : public RenderPass {
 
 void registerGBuffer(PassRegistry& registry) {
   registry.add<GBuffer>("GBuffer",
-                        "Rasterized G-buffer: position, normals, material, emission, motion "
-                        "vectors and linear depth of each pixel's first hit.");
+                        "G-buffer, rasterized or ray cast: position, normals, material, "
+                        "emission, motion vectors and linear depth of each pixel's first hit.");
 }
 
 }  // namespace guidegraph

@@ -77,6 +77,7 @@ void Graph::Impl::build(const GraphDesc& desc) {
     n.desc = p;
     n.pass = registry.create(p.type, p.name, resolvePaths(schema, p.params, desc.file),
                              file + ": " + p.path + ".params");
+    n.reflection = Reflection({&device, options.scene, options.width, options.height});
     n.pass->reflect(n.reflection);
     for (const PortDesc& port : n.reflection.ports()) {
       if (port.direction != PortDirection::Input && port.kind == ResourceKind::Texture &&

@@ -100,8 +100,21 @@ class PortBuilder {
   PortDesc& desc_;
 };
 
+// What a graph knows when it reflects its passes, for the few passes whose ports depend on it
+// (GBuffer's method "auto"). Everything is null / 0 where ports are listed without a graph
+// (`guidegraph passes`).
+struct ReflectContext {
+  const Device* device = nullptr;
+  const SceneResources* scene = nullptr;
+  uint32_t width = 0;
+  uint32_t height = 0;
+};
+
 class Reflection {
  public:
+  explicit Reflection(const ReflectContext& context = {}) : context_(context) {}
+  const ReflectContext& context() const { return context_; }
+
   PortBuilder addInput(std::string name, std::string doc);
   PortBuilder addOutput(std::string name, std::string doc);
   PortBuilder addInternal(std::string name, std::string doc);
@@ -114,6 +127,7 @@ class Reflection {
 
  private:
   PortBuilder add(std::string name, std::string doc, PortDirection dir, ResourceKind kind);
+  ReflectContext context_;
   std::vector<PortDesc> ports_;
 };
 
