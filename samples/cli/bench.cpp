@@ -1,5 +1,7 @@
 // `guidegraph bench`: what the unguided path tracer costs on each scene. GPU timestamps only
 // (never wall clock), medians over the timed frames after a warm-up.
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -15,6 +17,7 @@
 #include "guidegraph/registry.h"
 #include "guidegraph/resource.h"
 #include "guidegraph/shader.h"
+#include "peer_export.h"
 
 namespace guidegraph::cli {
 namespace {
@@ -83,6 +86,156 @@ RayRates measureRays(Device& device, ShaderLibrary& shaders, GpuScene& scene, ui
   return {double(w) * h / (median(camera) * 1e-3), double(origins) / (median(incoherent) * 1e-3)};
 }
 
+// A parameter of the graph's GuidedPathTrace pass: the graph's value, else the schema default,
+// so the peer renders at the depth our trace really uses.
+uint32_t traceParam(const GraphDesc& desc, const PassRegistry& registry, const std::string& name) {
+  for (const GraphDesc::Pass& pass : desc.passes) {
+    if (pass.type != "GuidedPathTrace") continue;
+    if (pass.params.contains(name)) return pass.params[name].get<uint32_t>();
+    const PassInfo* info = registry.find(pass.type);
+    const ParamDesc* param = info ? info->schema.find(name) : nullptr;
+    if (param) return param->defaultValue.get<uint32_t>();
+  }
+  throw Error(desc.file + ": no GuidedPathTrace pass with a '" + name + "' parameter");
+}
+
+std::string shellQuoted(const std::string& text) {
+  std::string out = "'";
+  for (char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+// Exports the scene and runs scripts/mitsuba_peer.py on it at every size, after our frames
+// (never at the same time: both use every core).
+PeerResult runMitsubaPeer(const Scene& scene, const std::string& name,
+                          const std::vector<std::string>& sizes, uint32_t maxBounces,
+                          uint32_t rouletteDepth, const BenchOptions& options) {
+  std::string python = venvPython();
+  if (!std::filesystem::exists(python))
+    throw Error("--peer mitsuba: " + python +
+                " does not exist: run bash scripts/setup-python.sh (it installs mitsuba)");
+  std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                              ("guidegraph-peer-" + std::to_string(::getpid())) / name;
+  exportPeerScene(scene, dir);
+  std::string sizeList;
+  for (const std::string& size : sizes) sizeList += (sizeList.empty() ? "" : ",") + size;
+  std::filesystem::path result = dir / "result.json";
+  std::string command = shellQuoted(python) + " " + shellQuoted(scriptPath("mitsuba_peer.py")) +
+                        " " + shellQuoted(dir.string()) + " --sizes " + sizeList + " --spp " +
+                        std::to_string(options.peerSpp) + " --max-depth " +
+                        std::to_string(mitsubaMaxDepth(maxBounces)) + " --rr-depth " +
+                        std::to_string(mitsubaRrDepth(rouletteDepth)) + " --renders " +
+                        std::to_string(options.peerRenders) + " --out " +
+                        shellQuoted(result.string()) + " >&2";
+  std::fprintf(stderr, "bench: %s: Mitsuba 3 at %s\n", name.c_str(), sizeList.c_str());
+  if (std::system(command.c_str()) != 0)
+    throw Error("--peer mitsuba: the peer failed on " + name + " (" + command + ")");
+  std::ifstream in(result);
+  std::stringstream text;
+  text << in.rdbuf();
+  PeerResult peer = parsePeerResult(text.str(), result.string());
+  std::filesystem::remove_all(dir.parent_path());
+  return peer;
+}
+
+struct PeerRow {
+  std::string scene, size;
+  size_t triangles = 0;
+  uint32_t width = 0, height = 0;
+  double oursFrameMs = 0, oursTraceMs = 0, peerMs = 0, peerWarmupS = 0;
+  double cameraRays = 0, incoherentRays = 0;
+  double oursSamples() const { return double(width) * height / (oursFrameMs * 1e-3); }
+  double peerSamples(uint32_t spp) const { return double(width) * height * spp / (peerMs * 1e-3); }
+};
+
+// The peer's sections of the report, its CSV (<out>-peer.csv) and plot (<out>.png).
+std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
+                       const BenchOptions& options, uint32_t maxBounces, uint32_t rouletteDepth,
+                       const std::string& deviceName, const std::filesystem::path& out) {
+  const uint32_t spp = options.peerSpp;
+  std::ostringstream md, csv;
+  char line[512];
+  md << "## Ours against Mitsuba 3\n\nThe same scene files, image size, path depth and lights. "
+     << "**Ours**: `graphs/pt.json` on " << deviceName
+     << ", 1 path sample per pixel per frame, the median GPU frame time (every pass: G-buffer, "
+     << "trace, tone map). **Mitsuba**: " << peer.renderer << " `" << peer.variant
+     << "` on the same CPU, `path` integrator, max_depth " << peer.maxDepth << " (our maxBounces "
+     << maxBounces << " + 1: Mitsuba counts segments from the camera), rr_depth " << peer.rrDepth
+     << " (our rouletteDepth " << rouletteDepth << " + 1), " << spp
+     << " spp per render, box filter; the median of " << options.peerRenders
+     << " renders after one warm-up render that JIT-compiles the kernels. Mitsuba's time is the "
+     << "render only (mi.render until the image is evaluated): not the scene load ("
+     << "BVH build) nor the compilation. Path samples/s = pixels x spp / seconds. Textures, normal "
+     << "maps and alpha masks are not exported and the sun is a directional light "
+     << "(docs/benchmarks.md lists every approximation).\n\n"
+     << "| scene | triangles | size | ours frame ms | ours M samples/s | Mitsuba render ms | "
+        "Mitsuba M samples/s | Ours/Mitsuba |\n|---|---|---|---|---|---|---|---|\n";
+  csv << "scene,triangles,size,pixels,ours_frame_ms,ours_trace_ms,ours_samples_s,mitsuba_ms,"
+         "mitsuba_warmup_s,mitsuba_samples_s,ratio,camera_mrays_s,incoherent_mrays_s\n";
+  for (const PeerRow& r : rows) {
+    double ratio = r.oursSamples() / r.peerSamples(spp);
+    std::snprintf(line, sizeof line, "| %s | %zu | %s | %.1f | %.3f | %.1f | %.3f | %.3f |\n",
+                  r.scene.c_str(), r.triangles, r.size.c_str(), r.oursFrameMs,
+                  r.oursSamples() * 1e-6, r.peerMs, r.peerSamples(spp) * 1e-6, ratio);
+    md << line;
+    std::snprintf(line, sizeof line, "%s,%zu,%s,%u,%.4f,%.4f,%.1f,%.4f,%.3f,%.1f,%.5f,%.4f,%.4f\n",
+                  r.scene.c_str(), r.triangles, r.size.c_str(), r.width * r.height, r.oursFrameMs,
+                  r.oursTraceMs, r.oursSamples(), r.peerMs, r.peerWarmupS, r.peerSamples(spp),
+                  ratio, r.cameraRays * 1e-6, r.incoherentRays * 1e-6);
+    csv << line;
+  }
+  std::vector<std::string> sizes = splitList(options.sizes);
+  if (sizes.size() > 1) {
+    md << "\n## Cost against pixel count\n\nNanoseconds per path sample (frame or render time "
+          "over pixels x spp): flat means the cost grows linearly with the pixel count; falling "
+          "means a fixed cost per frame (dispatch, G-buffer raster setup) is spread thinner.\n\n"
+       << "| scene | size | pixels | ours ns/sample | Mitsuba ns/sample |\n|---|---|---|---|---|\n";
+    for (const PeerRow& r : rows) {
+      std::snprintf(line, sizeof line, "| %s | %s | %u | %.0f | %.0f |\n", r.scene.c_str(),
+                    r.size.c_str(), r.width * r.height, 1e9 / r.oursSamples(),
+                    1e9 / r.peerSamples(spp));
+      md << line;
+    }
+  }
+  // The triangle-count table at one size, 320x180 where it was measured.
+  std::string at = std::find(sizes.begin(), sizes.end(), "320x180") != sizes.end()
+                       ? std::string("320x180")
+                       : sizes.front();
+  std::vector<PeerRow> bySize;
+  for (const PeerRow& r : rows) {
+    if (r.size == at) bySize.push_back(r);
+  }
+  std::stable_sort(bySize.begin(), bySize.end(),
+                   [](const PeerRow& a, const PeerRow& b) { return a.triangles < b.triangles; });
+  md << "\n## Cost against triangle count (" << at
+     << ")\n\nThe scenes by triangle count. Their lights and materials differ too, so read this "
+        "with the rays/s columns (one closest-hit ray per pixel, then one random ray from each "
+        "hit, at 320x180), which depend on the geometry alone.\n\n"
+     << "| scene | triangles | ours ns/sample | Mitsuba ns/sample | Ours/Mitsuba | camera Mrays/s "
+        "| incoherent Mrays/s |\n|---|---|---|---|---|---|---|\n";
+  for (const PeerRow& r : bySize) {
+    std::snprintf(line, sizeof line, "| %s | %zu | %.0f | %.0f | %.3f | %.3f | %.3f |\n",
+                  r.scene.c_str(), r.triangles, 1e9 / r.oursSamples(), 1e9 / r.peerSamples(spp),
+                  r.oursSamples() / r.peerSamples(spp), r.cameraRays * 1e-6,
+                  r.incoherentRays * 1e-6);
+    md << line;
+  }
+  std::string csvFile = out.string() + "-peer.csv";
+  std::ofstream(csvFile) << csv.str();
+  std::string python = venvPython();
+  std::string command = shellQuoted(python) + " " + shellQuoted(scriptPath("plot_performance.py")) +
+                        " " + shellQuoted(csvFile) + " " + shellQuoted(out.string() + ".png") +
+                        " >&2";
+  if (std::system(command.c_str()) == 0) {
+    md << "\n![path samples/s against pixels and triangles, ours and Mitsuba's]("
+       << out.filename().string() << ".png)\n";
+  } else {
+    md << "\n(The plot needs the project's Python environment: bash scripts/setup-python.sh.)\n";
+  }
+  md << "\n";
+  return md.str();
+}
+
 }  // namespace
 
 FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& shaders,
@@ -116,9 +269,13 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   GraphDesc graph = GraphDesc::load(graphsDir() + "/pt.json");
   GraphDesc guided = GraphDesc::load(graphsDir() + "/pg.json");
   std::vector<std::string> sizes = splitList(options.sizes);
+  const bool peer = !options.peer.empty();
+  if (peer && options.peer != "mitsuba")
+    throw Error("--peer '" + options.peer + "': the only peer is 'mitsuba'");
 
   std::ostringstream md, csv;
-  md << "# Unguided path tracer: cost per scene\n\n"
+  md << (peer ? "# Performance: our path tracer against Mitsuba 3, rays, and scaling\n\n"
+              : "# Unguided path tracer: cost per scene\n\n")
      << "Device: " << device.name() << ". GPU timestamps, median of " << options.frames
      << " frames after " << options.warmup << " warm-up frames; graph `graphs/pt.json` (1 spp, "
      << "maxBounces 4).\n\nRegenerate with:\n\n```\n"
@@ -136,9 +293,15 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   rays << "| scene | triangles | BVH build ms | camera Mrays/s | incoherent Mrays/s "
           "|\n|---|---|---|---|---|\n";
 
+  const uint32_t maxBounces = traceParam(graph, registry, "maxBounces");
+  const uint32_t rouletteDepth = traceParam(graph, registry, "rouletteDepth");
+  std::vector<PeerRow> peerRows;
+  PeerResult lastPeer;
+
   for (const std::string& name : splitList(options.scenes)) {
     std::filesystem::path file = std::filesystem::path(options.sceneDir) / (name + ".scene.json");
     auto scene = std::make_shared<const Scene>(loadScene(file));
+    size_t firstRow = peerRows.size();
     GpuScene gpu(device, scene);
     RayRates r = measureRays(device, *shaders, gpu, 320, 180, options.frames);
     rays << "| " << name << " | " << scene->triangleCount() << " | " << gpu.bvhBuildSeconds() * 1e3
@@ -161,6 +324,8 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
           << pass("tonemap") << "," << r.cameraRaysPerSecond * 1e-6 << ","
           << r.incoherentRaysPerSecond * 1e-6 << "\n";
       std::fprintf(stderr, "bench: %s %s: %.1f ms/frame\n", name.c_str(), size.c_str(), t.frameMs);
+      peerRows.push_back({name, size, scene->triangleCount(), w, h, t.frameMs, pass("trace"), 0, 0,
+                          r.cameraRaysPerSecond, r.incoherentRaysPerSecond});
       if (options.guiding) {
         // The guided twin in the same run, timed once its mixtures have trained (16 frames),
         // since how often the lobe is sampled changes the trace's cost.
@@ -185,6 +350,22 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
                      g.frameMs);
       }
     }
+    if (peer) {
+      PeerResult result = runMitsubaPeer(*scene, name, sizes, maxBounces, rouletteDepth, options);
+      for (size_t i = firstRow; i < peerRows.size(); ++i) {
+        for (const PeerTiming& t : result.timings) {
+          if (t.width != peerRows[i].width || t.height != peerRows[i].height) continue;
+          peerRows[i].peerMs = t.medianSeconds * 1e3;
+          peerRows[i].peerWarmupS = t.warmupSeconds;
+        }
+        if (!(peerRows[i].peerMs > 0))
+          throw Error("--peer mitsuba: no result for " + name + " at " + peerRows[i].size);
+        std::fprintf(stderr, "bench: %s %s: Mitsuba %.1f ms/render, Ours/Mitsuba %.3f\n",
+                     name.c_str(), peerRows[i].size.c_str(), peerRows[i].peerMs,
+                     peerRows[i].oursSamples() / peerRows[i].peerSamples(options.peerSpp));
+      }
+      lastPeer = result;
+    }
     if (name == "cornell-box") {
       // Shader permutations: the scene's own features against every feature compiled in.
       GpuScene forced(device, scene);
@@ -206,6 +387,11 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
       }
     }
   }
+  std::filesystem::path out(options.out);
+  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
+  if (peer) {
+    md << peerReport(peerRows, lastPeer, options, maxBounces, rouletteDepth, device.name(), out);
+  }
   md << "## Rays\n\nOne camera ray per pixel at 320x180 (closest hit), then one uniformly random "
         "ray from each hit point (incoherent, closest hit).\n\n"
      << rays.str() << "\n## Frame time per pass\n\n"
@@ -223,11 +409,10 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
           "time ratio.\n\n"
        << guiding.str();
   }
-  std::filesystem::path out(options.out);
-  if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
   if (options.guiding) std::ofstream(out.string() + "-guiding.csv") << guidingCsv.str();
   std::ofstream(out.string() + ".md") << md.str();
   std::ofstream(out.string() + ".csv") << csv.str();
+
   std::fputs(md.str().c_str(), stdout);
   return reportValidation(device);
 }

@@ -87,6 +87,11 @@ struct BenchOptions {
   int frames = 5;
   std::string out = "docs/results/pt-performance";
   bool guiding = true;  // also time graphs/pg.json against graphs/pt.json
+  // "mitsuba": also time Mitsuba 3 on each scene and size (scripts/mitsuba_peer.py) and write
+  // the comparison report (docs/results/performance.md unless --out is given).
+  std::string peer;
+  uint32_t peerSpp = 1;
+  uint32_t peerRenders = 3;
   std::string commandLine;
 };
 

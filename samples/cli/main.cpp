@@ -15,6 +15,7 @@
 #include "compare.h"
 #include "flicker_bench.h"
 #include "guidegraph/error.h"
+#include "peer_export.h"
 #include "reference_cache.h"
 
 namespace {
@@ -111,8 +112,27 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--warmup", bench.warmup, "untimed frames first");
   benchCmd->add_option("--frames", bench.frames, "timed frames (the median is reported)")
       ->check(kCount);
-  benchCmd->add_option("--out", bench.out, "output path without extension (.md, .csv)");
+  benchCmd->add_option("--out", bench.out,
+                       "output path without extension (.md, .csv; default "
+                       "docs/results/pt-performance, with --peer docs/results/performance)");
   benchCmd->add_flag("!--no-guiding", bench.guiding, "skip timing graphs/pg.json against pt.json");
+  benchCmd
+      ->add_option("--peer", bench.peer,
+                   "also render each scene with a peer renderer (mitsuba: Mitsuba 3 from .venv) "
+                   "and write docs/results/performance.md")
+      ->check(CLI::IsMember({"mitsuba"}));
+  benchCmd->add_option("--peer-spp", bench.peerSpp, "samples per pixel of each peer render")
+      ->check(kCount);
+  benchCmd->add_option("--peer-renders", bench.peerRenders, "timed peer renders (median)")
+      ->check(kCount);
+
+  std::string exportScene, exportFormat = "mitsuba", exportOut;
+  CLI::App* exportCmd = app.add_subcommand(
+      "export-scene", "write a loaded scene for a peer renderer (PLY meshes + scene.json)");
+  exportCmd->add_option("--scene", exportScene, "scene: .scene.json, .gltf or .glb")->required();
+  exportCmd->add_option("--format", exportFormat, "mitsuba (read by scripts/mitsuba_peer.py)")
+      ->check(CLI::IsMember({"mitsuba"}));
+  exportCmd->add_option("--out", exportOut, "output folder (replaced)")->required();
 
   std::string compareRef, compareTest, compareMetric = "flip", compareMap;
   CLI::App* compareCmd =
@@ -211,10 +231,13 @@ int main(int argc, char** argv) {
     if (*benchCmd) {
       if (bench.sceneDir.empty())
         bench.sceneDir = guidegraph::cli::graphsDir() + "/../samples/scenes";
+      if (!bench.peer.empty() && benchCmd->count("--out") == 0)
+        bench.out = "docs/results/performance";
       bench.commandLine = "build/bin/guidegraph";
       for (int i = 1; i < argc; ++i) bench.commandLine += " " + std::string(argv[i]);
       return guidegraph::cli::bench(common, bench);
     }
+    if (*exportCmd) return guidegraph::cli::exportScene(exportScene, exportFormat, exportOut);
     if (*compareCmd) {
       return guidegraph::cli::compare(common, compareRef, compareTest, compareMetric, compareMap);
     }
