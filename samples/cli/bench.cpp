@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "commands.h"
 #include "guidegraph/device.h"
@@ -97,6 +98,13 @@ uint32_t traceParam(const GraphDesc& desc, const PassRegistry& registry, const s
     if (param) return param->defaultValue.get<uint32_t>();
   }
   throw Error(desc.file + ": no GuidedPathTrace pass with a '" + name + "' parameter");
+}
+
+// The 1-minute load average (/proc/loadavg), "?" where there is none.
+std::string loadAverage() {
+  std::ifstream in("/proc/loadavg");
+  std::string first;
+  return in >> first ? first : std::string("?");
 }
 
 std::string shellQuoted(const std::string& text) {
@@ -273,13 +281,24 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   if (peer && options.peer != "mitsuba")
     throw Error("--peer '" + options.peer + "': the only peer is 'mitsuba'");
 
+  const uint32_t maxBounces = traceParam(graph, registry, "maxBounces");
+  const uint32_t rouletteDepth = traceParam(graph, registry, "rouletteDepth");
+  const std::string loadAtStart = loadAverage();
+
   std::ostringstream md, csv;
   md << (peer ? "# Performance: our path tracer against Mitsuba 3, rays, and scaling\n\n"
               : "# Unguided path tracer: cost per scene\n\n")
      << "Device: " << device.name() << ". GPU timestamps, median of " << options.frames
      << " frames after " << options.warmup << " warm-up frames; graph `graphs/pt.json` (1 spp, "
-     << "maxBounces 4).\n\nRegenerate with:\n\n```\n"
+     << "maxBounces " << maxBounces << ").\n\nRegenerate with:\n\n```\n"
      << options.commandLine << "\n```\n\n";
+  if (peer) {
+    // The CPU is both renderers' device: whatever else runs on it is in both numbers.
+    md << std::thread::hardware_concurrency() << " CPU threads; 1-minute load average "
+       << loadAtStart << " when the bench started, "
+       << "@LOAD_AT_END@"
+       << " when it ended.\n\n";
+  }
   csv << "scene,triangles,bvh_build_ms,size,frame_ms,gbuffer_ms,trace_ms,tonemap_ms,camera_mrays_s,"
          "incoherent_mrays_s\n";
   std::ostringstream frames, rays, permutations, guiding;
@@ -293,8 +312,6 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   rays << "| scene | triangles | BVH build ms | camera Mrays/s | incoherent Mrays/s "
           "|\n|---|---|---|---|---|\n";
 
-  const uint32_t maxBounces = traceParam(graph, registry, "maxBounces");
-  const uint32_t rouletteDepth = traceParam(graph, registry, "rouletteDepth");
   std::vector<PeerRow> peerRows;
   PeerResult lastPeer;
 
@@ -410,10 +427,13 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
        << guiding.str();
   }
   if (options.guiding) std::ofstream(out.string() + "-guiding.csv") << guidingCsv.str();
-  std::ofstream(out.string() + ".md") << md.str();
+  std::string report = md.str();
+  if (size_t at = report.find("@LOAD_AT_END@"); at != std::string::npos)
+    report.replace(at, 13, loadAverage());
+  std::ofstream(out.string() + ".md") << report;
   std::ofstream(out.string() + ".csv") << csv.str();
 
-  std::fputs(md.str().c_str(), stdout);
+  std::fputs(report.c_str(), stdout);
   return reportValidation(device);
 }
 

@@ -95,6 +95,8 @@ bool isUniform(const EnvironmentMap& env, glm::vec3& colour) {
 
 namespace {
 
+glm::vec3 meanEmissiveTexture(const Scene& scene, const Material& m);
+
 PeerExport writeExport(const Scene& scene, const std::filesystem::path& staging) {
   const std::string source = scene.sourcePath.string();
 
@@ -127,7 +129,7 @@ PeerExport writeExport(const Scene& scene, const std::filesystem::path& staging)
         {"transmission",
          finite(m.isTransmissive() ? m.transmissionFactor : 0.0f, source, at + ".transmission")},
         {"ior", finite(m.ior, source, at + ".ior")},
-        {"emission", vec3(m.emission(), source, at + ".emission")},
+        {"emission", vec3(m.emission() * meanEmissiveTexture(scene, m), source, at + ".emission")},
         {"doubleSided", m.doubleSided},
         {"textured", m.baseColorTexture.valid() || m.metallicRoughnessTexture.valid() ||
                          m.normalTexture.valid() || m.emissiveTexture.valid() ||
@@ -216,6 +218,27 @@ PeerExport writeExport(const Scene& scene, const std::filesystem::path& staging)
   manifest["emitters"] = emitters;
   writeFileAtomically(staging / "scene.json", manifest.dump(2) + "\n");
   return result;
+}
+
+// The mean linear colour of a material's emissive texture (1 without one, or when its texels
+// were not loaded): an area emitter in the export is uniform, and this keeps its power.
+glm::vec3 meanEmissiveTexture(const Scene& scene, const Material& m) {
+  if (!m.emissiveTexture.valid() || size_t(m.emissiveTexture.texture) >= scene.textures.size())
+    return glm::vec3(1.0f);
+  const SceneTexture& t = scene.textures[m.emissiveTexture.texture];
+  size_t texels = size_t(t.width) * t.height;
+  if (texels == 0 || t.rgba8.size() < texels * 4) return glm::vec3(1.0f);
+  auto decode = [&](uint8_t byte) {
+    float c = byte / 255.0f;
+    if (!t.srgb) return c;
+    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+  };
+  glm::dvec3 sum(0.0);
+  for (size_t i = 0; i < texels; ++i) {
+    sum +=
+        glm::dvec3(decode(t.rgba8[4 * i]), decode(t.rgba8[4 * i + 1]), decode(t.rgba8[4 * i + 2]));
+  }
+  return glm::vec3(sum / double(texels));
 }
 
 }  // namespace
@@ -313,9 +336,8 @@ int exportScene(const std::string& sceneFile, const std::string& format,
                 const std::string& outDir) {
   if (format != "mitsuba")
     throw Error("--format '" + format + "': the only export format is 'mitsuba'");
-  LoadOptions options;
-  options.loadTextures = false;  // the export carries factors only
-  Scene scene = loadScene(sceneFile, options);
+  // Textures are loaded for the emissive ones' mean; the rest carry factors only.
+  Scene scene = loadScene(sceneFile);
   PeerExport e = exportPeerScene(scene, outDir);
   std::printf("%s: %zu triangles, %zu vertices in %zu meshes, %zu emitters\n",
               e.manifest.string().c_str(), e.triangles, e.vertices, e.meshes, e.emitters);
