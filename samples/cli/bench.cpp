@@ -100,6 +100,17 @@ uint32_t traceParam(const GraphDesc& desc, const PassRegistry& registry, const s
   throw Error(desc.file + ": no GuidedPathTrace pass with a '" + name + "' parameter");
 }
 
+// The device's name and its driver's own version string ("Mesa 25.0.7 (LLVM 15.0.6)"): which
+// lavapipe ran matters as much as which GPU.
+std::string deviceDescription(const Device& device) {
+  VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+  VkPhysicalDeviceProperties2 properties{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+  properties.pNext = &driver;
+  vkGetPhysicalDeviceProperties2(device.physicalDevice(), &properties);
+  std::string info = driver.driverInfo;
+  return device.name() + (info.empty() ? "" : ", " + info);
+}
+
 // The 1-minute load average (/proc/loadavg), "?" where there is none.
 std::string loadAverage() {
   std::ifstream in("/proc/loadavg");
@@ -288,8 +299,9 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   std::ostringstream md, csv;
   md << (peer ? "# Performance: our path tracer against Mitsuba 3, rays, and scaling\n\n"
               : "# Unguided path tracer: cost per scene\n\n")
-     << "Device: " << device.name() << ". GPU timestamps, median of " << options.frames
-     << " frames after " << options.warmup << " warm-up frames; graph `graphs/pt.json` (1 spp, "
+     << "Device: " << (peer ? deviceDescription(device) : device.name())
+     << ". GPU timestamps, median of " << options.frames << " frames after " << options.warmup
+     << " warm-up frames; graph `graphs/pt.json` (1 spp, "
      << "maxBounces " << maxBounces << ").\n\nRegenerate with:\n\n```\n"
      << options.commandLine << "\n```\n\n";
   if (peer) {
@@ -407,7 +419,8 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   std::filesystem::path out(options.out);
   if (out.has_parent_path()) std::filesystem::create_directories(out.parent_path());
   if (peer) {
-    md << peerReport(peerRows, lastPeer, options, maxBounces, rouletteDepth, device.name(), out);
+    md << peerReport(peerRows, lastPeer, options, maxBounces, rouletteDepth,
+                     deviceDescription(device), out);
   }
   md << "## Rays\n\nOne camera ray per pixel at 320x180 (closest hit), then one uniformly random "
         "ray from each hit point (incoherent, closest hit).\n\n"
