@@ -163,6 +163,7 @@ struct PeerRow {
   uint32_t width = 0, height = 0;
   double oursFrameMs = 0, oursTraceMs = 0, peerMs = 0, peerWarmupS = 0;
   double cameraRays = 0, incoherentRays = 0;
+  double bvhBuildMs = 0, peerLoadS = 0;
   double oursSamples() const { return double(width) * height / (oursFrameMs * 1e-3); }
   double peerSamples(uint32_t spp) const { return double(width) * height * spp / (peerMs * 1e-3); }
 };
@@ -229,14 +230,17 @@ std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
   md << "\n## Cost against triangle count (" << at
      << ")\n\nThe scenes by triangle count. Their lights and materials differ too, so read this "
         "with the rays/s columns (one closest-hit ray per pixel, then one random ray from each "
-        "hit, at 320x180), which depend on the geometry alone.\n\n"
+        "hit, at 320x180), which depend on the geometry alone. Mitsuba's scene load (PLY read and "
+        "BVH build, untimed above) stands beside our BVH build.\n\n"
      << "| scene | triangles | ours ns/sample | Mitsuba ns/sample | Ours/Mitsuba | camera Mrays/s "
-        "| incoherent Mrays/s |\n|---|---|---|---|---|---|---|\n";
+        "| incoherent Mrays/s | our BVH build ms | Mitsuba scene load ms "
+        "|\n|---|---|---|---|---|---|---|---|---|\n";
   for (const PeerRow& r : bySize) {
-    std::snprintf(line, sizeof line, "| %s | %zu | %.0f | %.0f | %.3f | %.3f | %.3f |\n",
+    std::snprintf(line, sizeof line,
+                  "| %s | %zu | %.0f | %.0f | %.3f | %.3f | %.3f | %.1f | %.0f |\n",
                   r.scene.c_str(), r.triangles, 1e9 / r.oursSamples(), 1e9 / r.peerSamples(spp),
                   r.oursSamples() / r.peerSamples(spp), r.cameraRays * 1e-6,
-                  r.incoherentRays * 1e-6);
+                  r.incoherentRays * 1e-6, r.bvhBuildMs, r.peerLoadS * 1e3);
     md << line;
   }
   std::string csvFile = out.string() + "-peer.csv";
@@ -355,6 +359,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
       std::fprintf(stderr, "bench: %s %s: %.1f ms/frame\n", name.c_str(), size.c_str(), t.frameMs);
       peerRows.push_back({name, size, scene->triangleCount(), w, h, t.frameMs, pass("trace"), 0, 0,
                           r.cameraRaysPerSecond, r.incoherentRaysPerSecond});
+      peerRows.back().bvhBuildMs = gpu.bvhBuildSeconds() * 1e3;
       if (options.guiding) {
         // The guided twin in the same run, timed once its mixtures have trained (16 frames),
         // since how often the lobe is sampled changes the trace's cost.
@@ -386,6 +391,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
           if (t.width != peerRows[i].width || t.height != peerRows[i].height) continue;
           peerRows[i].peerMs = t.medianSeconds * 1e3;
           peerRows[i].peerWarmupS = t.warmupSeconds;
+          peerRows[i].peerLoadS = result.loadSeconds;
         }
         if (!(peerRows[i].peerMs > 0))
           throw Error("--peer mitsuba: no result for " + name + " at " + peerRows[i].size);
