@@ -10,7 +10,8 @@ PLY meshes. The scene is loaded once (its BVH build is reported as load_s, untim
 one warm-up render JIT-compiles the kernels (warmup_s), then --renders renders are timed, each
 from mi.render() until its image is evaluated (dr.eval + dr.sync_thread): Mitsuba's render
 only, without scene load or compilation. The result JSON (parsed by parsePeerResult) has
-samples_per_s = width x height x spp / median_s.
+samples_per_s = width x height x spp / median_s, and cpu_median_s, the process's CPU time per
+render (all threads), which a busy machine inflates less than wall time.
 
 Depth: Mitsuba's max_depth counts path segments (1: emitters seen directly); the caller passes
 our maxBounces + 1, and rr_depth = our rouletteDepth + 1 (docs/benchmarks.md).
@@ -180,21 +181,24 @@ def main():
             sensor = mi.load_dict(sensor_dict(mi, manifest, manifest_path, w, h, args.spp))
 
             def render(seed):
-                begin = time.perf_counter()
+                begin, cpu = time.perf_counter(), time.process_time()
                 image = mi.render(scene, sensor=sensor, spp=args.spp, seed=seed)
                 dr.eval(image)
                 dr.sync_thread()
-                return time.perf_counter() - begin, image
+                return time.perf_counter() - begin, time.process_time() - cpu, image
 
-            warmup_s, image = render(0)
-            seconds = []
+            warmup_s, _, image = render(0)
+            seconds, cpu_seconds = [], []
             for r in range(args.renders):
-                s, image = render(r + 1)
+                s, c, image = render(r + 1)
                 seconds.append(s)
+                cpu_seconds.append(c)
             median = statistics.median(seconds)
             results.append({"width": w, "height": h, "spp": args.spp, "warmup_s": warmup_s,
                             "seconds": seconds, "median_s": median,
                             "samples_per_s": w * h * args.spp / median,
+                            "cpu_seconds": cpu_seconds,
+                            "cpu_median_s": statistics.median(cpu_seconds),
                             "mean_rgb": [float(v) for v in
                                          np.array(image).reshape(-1, 3).mean(axis=0)]})
             if args.image and index == 0:

@@ -171,7 +171,8 @@ TEST(PeerExport, ErrorsNameTheFileAndField) {
 const char* kPeerResult = R"({"renderer": "mitsuba 3.6.4", "variant": "llvm_ad_rgb",
   "max_depth": 5, "rr_depth": 4, "load_s": 0.5,
   "results": [{"width": 16, "height": 16, "spp": 1, "warmup_s": 2.0, "seconds": [0.01, 0.02],
-               "median_s": 0.015, "samples_per_s": 17066.7}]})";
+               "median_s": 0.015, "samples_per_s": 17066.7,
+               "cpu_median_s": 0.02}]})";
 
 TEST(PeerResult, ParsesAndNamesTheFileAndFieldOfAnError) {
   cli::PeerResult r = cli::parsePeerResult(kPeerResult, "peer.json");
@@ -247,6 +248,7 @@ TEST(MitsubaPeer, RendersTheCornellBoxAt16x16) {
   EXPECT_EQ(t.spp, 1u);
   EXPECT_EQ(t.seconds.size(), 2u);
   EXPECT_NEAR(t.samplesPerSecond, 256.0 / t.medianSeconds, 1e-6 * t.samplesPerSecond);
+  EXPECT_GT(t.cpuMedianSeconds, 0.0);
   // The light reached the image: the export's emitter, camera and meshes fit together.
   json j = json::parse(text);
   double mean = 0;

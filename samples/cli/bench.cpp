@@ -1,5 +1,6 @@
 // `guidegraph bench`: what the unguided path tracer costs on each scene. GPU timestamps only
 // (never wall clock), medians over the timed frames after a warm-up.
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -111,6 +112,14 @@ std::string deviceDescription(const Device& device) {
   return device.name() + (info.empty() ? "" : ", " + info);
 }
 
+// User + system CPU time of the whole process so far, in ms.
+double processCpuMs() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  auto ms = [](const timeval& t) { return double(t.tv_sec) * 1e3 + double(t.tv_usec) * 1e-3; };
+  return ms(usage.ru_utime) + ms(usage.ru_stime);
+}
+
 // The 1-minute load average (/proc/loadavg), "?" where there is none.
 std::string loadAverage() {
   std::ifstream in("/proc/loadavg");
@@ -124,37 +133,29 @@ std::string shellQuoted(const std::string& text) {
   return out + "'";
 }
 
-// Exports the scene and runs scripts/mitsuba_peer.py on it at every size, after our frames
-// (never at the same time: both use every core).
-PeerResult runMitsubaPeer(const Scene& scene, const std::string& name,
-                          const std::vector<std::string>& sizes, uint32_t maxBounces,
-                          uint32_t rouletteDepth, const BenchOptions& options) {
+// Runs scripts/mitsuba_peer.py on an export at one size, right after our frames at that size
+// (never at the same time: both use every core), so that both see the same machine.
+PeerResult runMitsubaPeer(const std::filesystem::path& dir, const std::string& name,
+                          const std::string& size, uint32_t maxBounces, uint32_t rouletteDepth,
+                          const BenchOptions& options) {
   std::string python = venvPython();
   if (!std::filesystem::exists(python))
     throw Error("--peer mitsuba: " + python +
                 " does not exist: run bash scripts/setup-python.sh (it installs mitsuba)");
-  std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                              ("guidegraph-peer-" + std::to_string(::getpid())) / name;
-  exportPeerScene(scene, dir);
-  std::string sizeList;
-  for (const std::string& size : sizes) sizeList += (sizeList.empty() ? "" : ",") + size;
   std::filesystem::path result = dir / "result.json";
-  std::string command = shellQuoted(python) + " " + shellQuoted(scriptPath("mitsuba_peer.py")) +
-                        " " + shellQuoted(dir.string()) + " --sizes " + sizeList + " --spp " +
-                        std::to_string(options.peerSpp) + " --max-depth " +
-                        std::to_string(mitsubaMaxDepth(maxBounces)) + " --rr-depth " +
-                        std::to_string(mitsubaRrDepth(rouletteDepth)) + " --renders " +
-                        std::to_string(options.peerRenders) + " --out " +
-                        shellQuoted(result.string()) + " >&2";
-  std::fprintf(stderr, "bench: %s: Mitsuba 3 at %s\n", name.c_str(), sizeList.c_str());
+  std::string command =
+      shellQuoted(python) + " " + shellQuoted(scriptPath("mitsuba_peer.py")) + " " +
+      shellQuoted(dir.string()) + " --sizes " + size + " --spp " + std::to_string(options.peerSpp) +
+      " --max-depth " + std::to_string(mitsubaMaxDepth(maxBounces)) + " --rr-depth " +
+      std::to_string(mitsubaRrDepth(rouletteDepth)) + " --renders " +
+      std::to_string(options.peerRenders) + " --out " + shellQuoted(result.string()) + " >&2";
   if (std::system(command.c_str()) != 0)
-    throw Error("--peer mitsuba: the peer failed on " + name + " (" + command + ")");
+    throw Error("--peer mitsuba: the peer failed on " + name + " at " + size + " (" + command +
+                ")");
   std::ifstream in(result);
   std::stringstream text;
   text << in.rdbuf();
-  PeerResult peer = parsePeerResult(text.str(), result.string());
-  std::filesystem::remove_all(dir.parent_path());
-  return peer;
+  return parsePeerResult(text.str(), result.string());
 }
 
 struct PeerRow {
@@ -164,6 +165,9 @@ struct PeerRow {
   double oursFrameMs = 0, oursTraceMs = 0, peerMs = 0, peerWarmupS = 0;
   double cameraRays = 0, incoherentRays = 0;
   double bvhBuildMs = 0, peerLoadS = 0;
+  double oursCpuMs = 0, peerCpuMs = 0;  // CPU time per frame and per render
+  // Ours/Mitsuba in CPU time per path sample: what the ratio would be on a quiet machine.
+  double cpuRatio(uint32_t spp) const { return oursCpuMs > 0 ? peerCpuMs / spp / oursCpuMs : 0.0; }
   double oursSamples() const { return double(width) * height / (oursFrameMs * 1e-3); }
   double peerSamples(uint32_t spp) const { return double(width) * height * spp / (peerMs * 1e-3); }
 };
@@ -183,25 +187,37 @@ std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
      << maxBounces << " + 1: Mitsuba counts segments from the camera), rr_depth " << peer.rrDepth
      << " (our rouletteDepth " << rouletteDepth << " + 1), " << spp
      << " spp per render, box filter; the median of " << options.peerRenders
-     << " renders after one warm-up render that JIT-compiles the kernels. Mitsuba's time is the "
+     << " renders after one warm-up render that JIT-compiles the kernels, run at each size "
+        "right after our frames at that size. Mitsuba's time is the "
      << "render only (mi.render until the image is evaluated): not the scene load ("
      << "BVH build) nor the compilation. Path samples/s = pixels x spp / seconds. Textures, normal "
      << "maps and alpha masks are not exported and the sun is a directional light "
      << "(docs/benchmarks.md lists every approximation).\n\n"
+     << "The last three columns are CPU time (user + system, all threads of each process): "
+        "ours per frame, Mitsuba's per render, and the ratio of path samples per CPU second. "
+        "On a shared machine it counts only the cycles each renderer got, so it is the steadier "
+        "ratio when the load average above is well over the core count; wall time stays the "
+        "headline.\n\n"
      << "| scene | triangles | size | ours frame ms | ours M samples/s | Mitsuba render ms | "
-        "Mitsuba M samples/s | Ours/Mitsuba |\n|---|---|---|---|---|---|---|---|\n";
+        "Mitsuba M samples/s | Ours/Mitsuba | ours CPU ms | Mitsuba CPU ms | Ours/Mitsuba (CPU) "
+        "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   csv << "scene,triangles,size,pixels,ours_frame_ms,ours_trace_ms,ours_samples_s,mitsuba_ms,"
-         "mitsuba_warmup_s,mitsuba_samples_s,ratio,camera_mrays_s,incoherent_mrays_s\n";
+         "mitsuba_warmup_s,mitsuba_samples_s,ratio,camera_mrays_s,incoherent_mrays_s,ours_cpu_ms,"
+         "mitsuba_cpu_ms,cpu_ratio\n";
   for (const PeerRow& r : rows) {
     double ratio = r.oursSamples() / r.peerSamples(spp);
-    std::snprintf(line, sizeof line, "| %s | %zu | %s | %.1f | %.3f | %.1f | %.3f | %.3f |\n",
+    std::snprintf(line, sizeof line,
+                  "| %s | %zu | %s | %.1f | %.3f | %.1f | %.3f | **%.3f** | %.1f | %.1f | %.3f |\n",
                   r.scene.c_str(), r.triangles, r.size.c_str(), r.oursFrameMs,
-                  r.oursSamples() * 1e-6, r.peerMs, r.peerSamples(spp) * 1e-6, ratio);
+                  r.oursSamples() * 1e-6, r.peerMs, r.peerSamples(spp) * 1e-6, ratio, r.oursCpuMs,
+                  r.peerCpuMs, r.cpuRatio(spp));
     md << line;
-    std::snprintf(line, sizeof line, "%s,%zu,%s,%u,%.4f,%.4f,%.1f,%.4f,%.3f,%.1f,%.5f,%.4f,%.4f\n",
+    std::snprintf(line, sizeof line,
+                  "%s,%zu,%s,%u,%.4f,%.4f,%.1f,%.4f,%.3f,%.1f,%.5f,%.4f,%.4f,%.3f,%.3f,%.5f\n",
                   r.scene.c_str(), r.triangles, r.size.c_str(), r.width * r.height, r.oursFrameMs,
                   r.oursTraceMs, r.oursSamples(), r.peerMs, r.peerWarmupS, r.peerSamples(spp),
-                  ratio, r.cameraRays * 1e-6, r.incoherentRays * 1e-6);
+                  ratio, r.cameraRays * 1e-6, r.incoherentRays * 1e-6, r.oursCpuMs, r.peerCpuMs,
+                  r.cpuRatio(spp));
     csv << line;
   }
   std::vector<std::string> sizes = splitList(options.sizes);
@@ -269,16 +285,19 @@ FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& 
   options.height = h;
   options.scene = &scene;
   Graph graph(device, registry, shaders, desc, options);
-  std::vector<double> frame;
+  std::vector<double> frame, cpu;
   std::vector<std::vector<double>> passes(graph.executionOrder().size());
   for (int f = 0; f < warmup + frames; ++f) {
+    double cpuBefore = processCpuMs();
     graph.execute();
     if (f < warmup) continue;
+    cpu.push_back(processCpuMs() - cpuBefore);
     frame.push_back(graph.lastFrameMs());
     for (size_t i = 0; i < passes.size(); ++i) passes[i].push_back(graph.lastTimings()[i].ms);
   }
   FrameTiming t;
   t.frameMs = median(frame);
+  t.cpuMs = median(cpu);
   auto order = graph.executionOrder();
   for (size_t i = 0; i < order.size(); ++i) t.passMs.push_back({order[i], median(passes[i])});
   return t;
@@ -334,7 +353,10 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   for (const std::string& name : splitList(options.scenes)) {
     std::filesystem::path file = std::filesystem::path(options.sceneDir) / (name + ".scene.json");
     auto scene = std::make_shared<const Scene>(loadScene(file));
-    size_t firstRow = peerRows.size();
+    // The scene as Mitsuba reads it, written once per scene.
+    std::filesystem::path peerDir = std::filesystem::temp_directory_path() /
+                                    ("guidegraph-peer-" + std::to_string(::getpid())) / name;
+    if (peer) exportPeerScene(*scene, peerDir);
     GpuScene gpu(device, scene);
     RayRates r = measureRays(device, *shaders, gpu, 320, 180, options.frames);
     rays << "| " << name << " | " << scene->triangleCount() << " | " << gpu.bvhBuildSeconds() * 1e3
@@ -360,6 +382,23 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
       peerRows.push_back({name, size, scene->triangleCount(), w, h, t.frameMs, pass("trace"), 0, 0,
                           r.cameraRaysPerSecond, r.incoherentRaysPerSecond});
       peerRows.back().bvhBuildMs = gpu.bvhBuildSeconds() * 1e3;
+      peerRows.back().oursCpuMs = t.cpuMs;
+      if (peer) {
+        PeerResult result = runMitsubaPeer(peerDir, name, size, maxBounces, rouletteDepth, options);
+        PeerRow& row = peerRows.back();
+        const PeerTiming& timing = result.timings.front();
+        if (timing.width != w || timing.height != h)
+          throw Error("--peer mitsuba: " + name + ": asked for " + size + ", got " +
+                      std::to_string(timing.width) + "x" + std::to_string(timing.height));
+        row.peerMs = timing.medianSeconds * 1e3;
+        row.peerWarmupS = timing.warmupSeconds;
+        row.peerLoadS = result.loadSeconds;
+        row.peerCpuMs = timing.cpuMedianSeconds * 1e3;
+        std::fprintf(stderr, "bench: %s %s: Mitsuba %.1f ms/render, Ours/Mitsuba %.3f\n",
+                     name.c_str(), size.c_str(), row.peerMs,
+                     row.oursSamples() / row.peerSamples(options.peerSpp));
+        lastPeer = result;
+      }
       if (options.guiding) {
         // The guided twin in the same run, timed once its mixtures have trained (16 frames),
         // since how often the lobe is sampled changes the trace's cost.
@@ -384,23 +423,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
                      g.frameMs);
       }
     }
-    if (peer) {
-      PeerResult result = runMitsubaPeer(*scene, name, sizes, maxBounces, rouletteDepth, options);
-      for (size_t i = firstRow; i < peerRows.size(); ++i) {
-        for (const PeerTiming& t : result.timings) {
-          if (t.width != peerRows[i].width || t.height != peerRows[i].height) continue;
-          peerRows[i].peerMs = t.medianSeconds * 1e3;
-          peerRows[i].peerWarmupS = t.warmupSeconds;
-          peerRows[i].peerLoadS = result.loadSeconds;
-        }
-        if (!(peerRows[i].peerMs > 0))
-          throw Error("--peer mitsuba: no result for " + name + " at " + peerRows[i].size);
-        std::fprintf(stderr, "bench: %s %s: Mitsuba %.1f ms/render, Ours/Mitsuba %.3f\n",
-                     name.c_str(), peerRows[i].size.c_str(), peerRows[i].peerMs,
-                     peerRows[i].oursSamples() / peerRows[i].peerSamples(options.peerSpp));
-      }
-      lastPeer = result;
-    }
+    if (peer) std::filesystem::remove_all(peerDir.parent_path());
     if (name == "cornell-box") {
       // Shader permutations: the scene's own features against every feature compiled in.
       GpuScene forced(device, scene);

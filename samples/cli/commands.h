@@ -91,13 +91,17 @@ struct BenchOptions {
   // the comparison report (docs/results/performance.md unless --out is given).
   std::string peer;
   uint32_t peerSpp = 1;
-  uint32_t peerRenders = 3;
+  uint32_t peerRenders = 5;
   std::string commandLine;
 };
 
 // Median GPU time of a graph's frame and of each pass, after `warmup` untimed frames.
 struct FrameTiming {
   double frameMs = 0;
+  // Median CPU time the process spent per frame (every thread: lavapipe's workers are this
+  // process's). On a shared CPU it counts only the cycles the frame got, where the GPU
+  // timestamps (wall time on lavapipe) also count the waits for other processes.
+  double cpuMs = 0;
   std::vector<std::pair<std::string, double>> passMs;
   double pass(const std::string& name) const {
     for (const auto& [p, ms] : passMs) {

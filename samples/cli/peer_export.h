@@ -47,6 +47,7 @@ struct PeerTiming {
   double medianSeconds = 0;     // of the timed renders: Mitsuba's render only
   double warmupSeconds = 0;     // the first render, which JIT-compiles the kernels
   double samplesPerSecond = 0;  // width x height x spp / medianSeconds
+  double cpuMedianSeconds = 0;  // CPU time of the process per timed render (all threads)
   std::vector<double> seconds;
 };
 struct PeerResult {
