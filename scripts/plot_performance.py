@@ -12,6 +12,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 
 
 def main(csv_path, png_path):
@@ -22,7 +23,7 @@ def main(csv_path, png_path):
     by_scene = defaultdict(list)
     for r in rows:
         by_scene[r["scene"]].append(r)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 6))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (scene, items) in enumerate(by_scene.items()):
         items.sort(key=lambda r: int(r["pixels"]))
@@ -34,10 +35,13 @@ def main(csv_path, png_path):
                   label=f"{scene}: Mitsuba")
     left.set_xscale("log")
     left.set_yscale("log")
-    left.set_xlabel("pixels")
+    left.set_xticks([int(r["pixels"]) for r in rows], [r["size"] for r in rows])
+    left.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    left.set_xlabel("image size (pixels, log scale)")
     left.set_ylabel("M path samples/s")
     left.set_title("cost against pixel count")
-    left.legend(fontsize=7)
+    # Below the axes: with several scenes a legend inside would hide their lines.
+    left.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.14))
 
     sizes = [r["size"] for r in rows]
     at = "320x180" if "320x180" in sizes else sizes[0]
@@ -59,7 +63,7 @@ def main(csv_path, png_path):
     right.set_xlabel("triangles")
     right.set_ylabel("M per second")
     right.set_title(f"cost against triangle count ({at})")
-    right.legend(fontsize=7)
+    right.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.14))
     fig.tight_layout()
     fig.savefig(png_path, dpi=110)
 
