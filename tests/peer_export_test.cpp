@@ -255,6 +255,14 @@ TEST(MitsubaPeer, RendersTheCornellBoxAt16x16) {
   for (const json& v : j["results"][0]["mean_rgb"]) mean += v.get<double>();
   EXPECT_GT(mean, 0.01) << text;
   EXPECT_TRUE(std::isfinite(mean)) << text;
+
+  // A manifest the script cannot use: it fails naming the file and the field.
+  json manifest = json::parse(readText(dir / "scene.json"));
+  manifest["meshes"][1].erase("file");
+  std::ofstream(dir / "scene.json") << manifest.dump();
+  EXPECT_NE(run(command, &output), 0);
+  EXPECT_THAT(output, ::testing::HasSubstr((dir / "scene.json").string() +
+                                           ": meshes[1].file: missing"));
 }
 
 }  // namespace
