@@ -1,5 +1,7 @@
-// `guidegraph bench`: what the unguided path tracer costs on each scene. GPU timestamps only
-// (never wall clock), medians over the timed frames after a warm-up.
+// `guidegraph bench`: what the unguided path tracer costs on each scene. Our times are GPU
+// timestamps (never host wall clock), medians over the timed frames after a warm-up; with
+// `--peer mitsuba`, Mitsuba 3 renders the same scenes (scripts/mitsuba_peer.py times its
+// renders in wall clock, having no GPU), and both sides' CPU time is reported beside.
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -166,7 +168,7 @@ struct PeerRow {
   double cameraRays = 0, incoherentRays = 0;
   double bvhBuildMs = 0, peerLoadS = 0;
   double oursCpuMs = 0, peerCpuMs = 0;  // CPU time per frame and per render
-  // Ours/Mitsuba in CPU time per path sample: what the ratio would be on a quiet machine.
+  // Ours/Mitsuba in CPU time per path sample: less moved by other processes than wall time.
   double cpuRatio(uint32_t spp) const { return oursCpuMs > 0 ? peerCpuMs / spp / oursCpuMs : 0.0; }
   double oursSamples() const { return double(width) * height / (oursFrameMs * 1e-3); }
   double peerSamples(uint32_t spp) const { return double(width) * height * spp / (peerMs * 1e-3); }
