@@ -277,6 +277,13 @@ std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
   return md.str();
 }
 
+// The G-buffer alone, by one method: what "auto" in GBuffer chooses between.
+GraphDesc gbufferGraph(const std::string& method) {
+  return GraphDesc::parse(R"({"passes": {"gbuffer": {"type": "GBuffer", "params": {"method": ")" +
+                              method + R"("}}}, "outputs": ["gbuffer.posW"]})",
+                          "gbuffer-" + method + ".json");
+}
+
 }  // namespace
 
 FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& shaders,
@@ -349,6 +356,21 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   rays << "| scene | triangles | BVH build ms | camera Mrays/s | incoherent Mrays/s "
           "|\n|---|---|---|---|---|\n";
 
+  // The other tracing path, where the device has both: ray queries beside the BVH (or the
+  // BVH beside ray queries), each on its own device.
+  std::unique_ptr<Device> otherTracing;
+  if (supportsRayQuery(device.physicalDevice())) {
+    DeviceOptions other = deviceOptions(common);
+    other.tracing = device.usesRayQuery() ? "bvh" : "ray-query";
+    otherTracing = std::make_unique<Device>(other);
+  }
+  std::ostringstream tracing, primary;
+  tracing << "| scene | triangles | BVH camera Mrays/s | BVH incoherent Mrays/s | ray-query camera "
+             "Mrays/s | ray-query incoherent Mrays/s | BVH build ms | acceleration structure "
+             "build ms |\n|---|---|---|---|---|---|---|---|\n";
+  primary << "| scene | triangles | size | raster ms | raycast ms | auto uses "
+             "|\n|---|---|---|---|---|---|\n";
+
   std::vector<PeerRow> peerRows;
   PeerResult lastPeer;
 
@@ -364,6 +386,41 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
     rays << "| " << name << " | " << scene->triangleCount() << " | " << gpu.bvhBuildSeconds() * 1e3
          << " | " << r.cameraRaysPerSecond * 1e-6 << " | " << r.incoherentRaysPerSecond * 1e-6
          << " |\n";
+    if (otherTracing) {
+      GpuScene otherGpu(*otherTracing, scene);
+      RayRates o = measureRays(*otherTracing, *shaders, otherGpu, 320, 180, options.frames);
+      const RayRates& bvh = device.usesRayQuery() ? o : r;
+      const RayRates& query = device.usesRayQuery() ? r : o;
+      double asMs = (device.usesRayQuery() ? gpu : otherGpu).accelerationStructureBuildSeconds();
+      char row[256];
+      std::snprintf(row, sizeof row, "| %s | %zu | %.3f | %.3f | %.3f | %.3f | %.1f | %.1f |\n",
+                    name.c_str(), scene->triangleCount(), bvh.cameraRaysPerSecond * 1e-6,
+                    bvh.incoherentRaysPerSecond * 1e-6, query.cameraRaysPerSecond * 1e-6,
+                    query.incoherentRaysPerSecond * 1e-6, gpu.bvhBuildSeconds() * 1e3, asMs * 1e3);
+      tracing << row;
+    }
+    {
+      double ms[2];
+      const char* methods[2] = {"raster", "raycast"};
+      for (int m = 0; m < 2; ++m) {
+        ms[m] = measureGraph(device, registry, *shaders, gpu, gbufferGraph(methods[m]), 320, 180,
+                             options.warmup, options.frames)
+                    .frameMs;
+      }
+      Graph automatic(device, registry, *shaders, gbufferGraph("auto"),
+                      GraphOptions{.width = 320, .height = 180, .scene = &gpu});
+      // Only the rasterizing G-buffer has a depth buffer.
+      bool raycast = false;
+      try {
+        automatic.texture("gbuffer.depth");
+      } catch (const Error&) {
+        raycast = true;
+      }
+      char row[256];
+      std::snprintf(row, sizeof row, "| %s | %zu | 320x180 | %.1f | %.1f | %s |\n", name.c_str(),
+                    scene->triangleCount(), ms[0], ms[1], raycast ? "raycast" : "raster");
+      primary << row;
+    }
     for (const std::string& size : sizes) {
       auto [w, h] = parseSize(size, "--sizes");
       FrameTiming t = measureGraph(device, registry, *shaders, gpu, graph, w, h, options.warmup,
@@ -455,7 +512,17 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   }
   md << "## Rays\n\nOne camera ray per pixel at 320x180 (closest hit), then one uniformly random "
         "ray from each hit point (incoherent, closest hit).\n\n"
-     << rays.str() << "\n## Frame time per pass\n\n"
+     << rays.str();
+  if (otherTracing) {
+    md << "\n## Tracing paths\n\nThe same rays traced by the storage-buffer BVH walk and by "
+          "VK_KHR_ray_query against the driver's acceleration structures (one device each; "
+          "DeviceOptions::tracing, --tracing). \"auto\" uses ray queries on GPUs only.\n\n"
+       << tracing.str();
+  }
+  md << "\n## Primary visibility\n\nThe GBuffer pass alone at 320x180, rasterized and ray "
+        "cast (the same outputs); the last column is what method \"auto\" picks on this "
+        "device.\n\n"
+     << primary.str() << "\n## Frame time per pass\n\n"
      << frames.str();
   if (!permutations.str().empty()) {
     md << "\n## Shader permutations (Cornell box, 320x180)\n\nThe trace shader compiled with only "
