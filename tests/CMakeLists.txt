@@ -33,6 +33,7 @@ add_executable(guidegraph_tests
   flip_reference_test.cpp
   svgf_test.cpp
   scene/bvh_tests.cpp
+  scene/bvh_trace_test.cpp
   scene/error_tests.cpp
   scene/input_limits_tests.cpp
   scene/generated_scene_tests.cpp

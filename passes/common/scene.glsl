@@ -48,11 +48,10 @@ vec2 textureUv(Material m, int slot, vec2 uv) {
   return vec2(dot(l.xy, uv), dot(l.zw, uv)) + ((slot & 1) == 0 ? o.xy : o.zw);
 }
 
+// One 4-wide node (guidegraph/bvh.h): component i of each vector belongs to child i.
 struct BvhNode {
-  vec3 boundsMin;
-  uint leftOrFirst;
-  vec3 boundsMax;
-  uint countAndAxis;
+  vec4 minX, maxX, minY, maxY, minZ, maxZ;
+  uvec4 child;  // empty (~0u), an interior node's index, or a leaf: count << 28 | first
 };
 
 struct BvhTriangle {
@@ -156,84 +155,7 @@ bool alphaRejects(uint triangle, vec2 b) {
 #endif
 }
 
-// Möller-Trumbore; returns t (kInfinity on a miss) and the barycentrics of v1 and v2.
-float intersectTriangle(vec3 origin, vec3 direction, BvhTriangle tri, float tMax, out vec2 b) {
-  vec3 e1 = tri.v1 - tri.v0, e2 = tri.v2 - tri.v0;
-  vec3 p = cross(direction, e2);
-  float det = dot(e1, p);
-  b = vec2(0.0);
-  if (abs(det) < 1e-12) return kInfinity;
-  float invDet = 1.0 / det;
-  vec3 s = origin - tri.v0;
-  b.x = dot(s, p) * invDet;
-  if (b.x < 0.0 || b.x > 1.0) return kInfinity;
-  vec3 q = cross(s, e1);
-  b.y = dot(direction, q) * invDet;
-  if (b.y < 0.0 || b.x + b.y > 1.0) return kInfinity;
-  float t = dot(e2, q) * invDet;
-  return (t > 0.0 && t < tMax) ? t : kInfinity;
-}
-
-// Entry distance of the ray into the box, or kInfinity. Far distances are padded so rounding
-// never culls a flat box around an axis-aligned wall.
-float slab(vec3 origin, vec3 invDirection, vec3 lo, vec3 hi, float tMax) {
-  vec3 t0 = (lo - origin) * invDirection, t1 = (hi - origin) * invDirection;
-  vec3 tNear = min(t0, t1), tFar = max(t0, t1);
-  float enter = max(max(tNear.x, tNear.y), max(tNear.z, 0.0));
-  float leave = min(min(tFar.x, tFar.y), min(tFar.z, tMax)) * 1.0000004;
-  return enter <= leave ? enter : kInfinity;
-}
-
-#define BVH_STACK_SIZE 64
-
-// Closest hit when anyHit is false; otherwise returns at the first hit (shadow rays).
-bool traceScene(vec3 origin, vec3 direction, float tMax, bool anyHit, out Hit hit) {
-  hit.t = tMax;
-  hit.barycentrics = vec2(0.0);
-  hit.triangle = 0xffffffffu;
-  vec3 invDirection = 1.0 / direction;
-  uint stack[BVH_STACK_SIZE];
-  uint sp = 0u;
-  uint node = 0u;
-  if (slab(origin, invDirection, bvhNode(0).boundsMin, bvhNode(0).boundsMax, tMax) == kInfinity) {
-    return false;
-  }
-  while (true) {
-    BvhNode n = bvhNode(node);
-    uint count = n.countAndAxis & 0x3fffffffu;
-    if (count != 0u) {
-      for (uint i = 0u; i < count; ++i) {
-        BvhTriangle tri = bvhTriangle(n.leftOrFirst + i);
-        vec2 b;
-        float t = intersectTriangle(origin, direction, tri, hit.t, b);
-        if (t != kInfinity && !alphaRejects(tri.triangleIndex, b)) {
-          hit.t = t;
-          hit.barycentrics = b;
-          hit.triangle = tri.triangleIndex;
-          if (anyHit) return true;
-        }
-      }
-      if (sp == 0u) break;
-      node = stack[--sp];
-      continue;
-    }
-    uint left = n.leftOrFirst, right = left + 1u;
-    float tLeft = slab(origin, invDirection, bvhNode(left).boundsMin, bvhNode(left).boundsMax, hit.t);
-    float tRight = slab(origin, invDirection, bvhNode(right).boundsMin, bvhNode(right).boundsMax, hit.t);
-    if (tLeft > tRight) {
-      uint u = left; left = right; right = u;
-      float f = tLeft; tLeft = tRight; tRight = f;
-    }
-    if (tLeft == kInfinity) {
-      if (sp == 0u) break;
-      node = stack[--sp];
-    } else {
-      node = left;
-      if (tRight != kInfinity && sp < BVH_STACK_SIZE) stack[sp++] = right;
-    }
-  }
-  return hit.triangle != 0xffffffffu;
-}
+#include "common/scene_bvh.glsl"
 
 bool occluded(vec3 origin, vec3 direction, float tMax) {
   Hit hit;

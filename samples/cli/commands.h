@@ -80,7 +80,7 @@ int benchCeiling(const CommonOptions& common, const std::string& specFile,
                  const std::string& outDir);
 
 struct BenchOptions {
-  std::string scenes = "cornell-box,sponza,sponza-glossy,shaderball";
+  std::string scenes = "cornell-box,sponza,sponza-glossy,shaderball,sliver-room";
   std::string sceneDir;
   std::string sizes = "320x180,640x360";
   int warmup = 2;

@@ -14,6 +14,9 @@ the side its normal points to (glTF's front face), normals facing into the rooms
                     bright ceiling patch above it, i.e. indirectly.
   glossy-floor      a room with a glossy, normal-mapped floor reflecting the patch that the
                     sun lights on a wall through a roof opening.
+  sliver-room       a BVH stress scene: a closed room whose every surface is tessellated into
+                    long thin triangles (aspect ratio 100-1000) that run diagonal to the axes,
+                    so their bounding boxes overlap heavily (the worst case of object-split SAH).
 """
 
 import argparse
@@ -512,13 +515,212 @@ def glossy_floor_sun_moved(out):
     return 0
 
 
+# --- the sliver stress scene -----------------------------------------------------------------
+
+
+class SliverMesh:
+    """Triangles of one material with shared vertices: vertices at the same (rounded) position
+    are one vertex, so neighbouring slivers meet exactly along their edges (no cracks and no
+    T-junctions, which a watertight ray-triangle test needs to be tested against)."""
+
+    def __init__(self, name, material):
+        self.name = name
+        self.material = material
+        self.tangents = False
+        self.positions, self.normals, self.uvs, self.indices = [], [], [], []
+        self._index = {}
+
+    def vertex(self, p, normal, uv):
+        key = tuple(r6(x) for x in p) + tuple(r6(x) for x in normal)
+        if key not in self._index:
+            self._index[key] = len(self.positions)
+            self.positions.append(list(key[:3]))
+            self.normals.append(list(key[3:]))
+            self.uvs.append([r6(uv[0]), r6(uv[1])])
+        return self._index[key]
+
+    def triangle(self, a, b, c):
+        pa, pb, pc = self.positions[a], self.positions[b], self.positions[c]
+        if a in (b, c) or b == c or dot(cross(sub(pb, pa), sub(pc, pa)),
+                                        cross(sub(pb, pa), sub(pc, pa))) == 0.0:
+            return  # rounding collapsed it: a degenerate triangle adds nothing
+        self.indices += [a, b, c]
+
+    def triangle_count(self):
+        return len(self.indices) // 3
+
+
+def clip_convex(poly, axis, value, keep_below):
+    """Sutherland-Hodgman: the part of a convex 2D polygon with p[axis] <= value (or >=)."""
+    def inside(p):
+        return p[axis] <= value if keep_below else p[axis] >= value
+    out = []
+    for i, p in enumerate(poly):
+        q = poly[(i + 1) % len(poly)]
+        if inside(p):
+            out.append(p)
+        if inside(p) != inside(q):
+            t = (value - p[axis]) / (q[axis] - p[axis])
+            out.append([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])])
+    return out
+
+
+def sliver_rect(mesh, origin, eu, ev, size, angle, width, length):
+    """The rectangle origin + u eu + v ev (u, v in [0, size]) cut into a lattice of
+    length x width cells turned by `angle` (radians) from eu, each cell split along its long
+    diagonal into two slivers of aspect ratio about length / width. Cells on the border are
+    clipped to the rectangle. Front face: eu x ev."""
+    normal = normalize(cross(eu, ev))
+    d = [math.cos(angle), math.sin(angle)]   # along the slivers
+    n = [-math.sin(angle), math.cos(angle)]  # across them
+    W, H = size
+    # Lattice range: the rectangle's corners in the (d, n) frame.
+    corners = [[0.0, 0.0], [W, 0.0], [W, H], [0.0, H]]
+    sd = [c[0] * d[0] + c[1] * d[1] for c in corners]
+    sn = [c[0] * n[0] + c[1] * n[1] for c in corners]
+    i0, i1 = int(math.floor(min(sd) / length)), int(math.ceil(max(sd) / length))
+    j0, j1 = int(math.floor(min(sn) / width)), int(math.ceil(max(sn) / width))
+
+    def lattice(i, j):
+        return [i * length * d[0] + j * width * n[0], i * length * d[1] + j * width * n[1]]
+
+    def vertex(uv):
+        p = add(origin, add(mul(eu, uv[0]), mul(ev, uv[1])))
+        return mesh.vertex(p, normal, uv)
+
+    for j in range(j0, j1):
+        for i in range(i0, i1):
+            cell = [lattice(i, j), lattice(i + 1, j), lattice(i + 1, j + 1), lattice(i, j + 1)]
+            if all(0.0 <= p[0] <= W and 0.0 <= p[1] <= H for p in cell):
+                a, b, c, e = [vertex(p) for p in cell]
+                mesh.triangle(a, b, c)
+                mesh.triangle(a, c, e)
+                continue
+            poly = cell
+            for axis, value, below in ((0, 0.0, False), (0, W, True), (1, 0.0, False),
+                                       (1, H, True)):
+                if poly:
+                    poly = clip_convex(poly, axis, value, below)
+            if len(poly) < 3:
+                continue
+            ids = [vertex(p) for p in poly]
+            for k in range(1, len(ids) - 1):
+                mesh.triangle(ids[0], ids[k], ids[k + 1])
+
+
+def twisted_column(mesh, base, radius, height, segments, rings, twist):
+    """A cylinder (no caps) whose quads are sheared round the axis by `twist` segments per
+    ring: each triangle climbs a whole ring while turning, long, thin and diagonal."""
+    def ring_vertex(k, r):
+        a = 2.0 * math.pi * (k + r * twist) / segments
+        c, s = math.cos(a), math.sin(a)
+        p = [base[0] + radius * c, base[1] + height * r / rings, base[2] + radius * s]
+        return mesh.vertex(p, [c, 0.0, s], [k / segments, r / rings])
+
+    for r in range(rings):
+        for k in range(segments):
+            a, b = ring_vertex(k, r), ring_vertex((k + 1) % segments, r)
+            c, e = ring_vertex((k + 1) % segments, r + 1), ring_vertex(k, r + 1)
+            # Counter-clockwise seen from outside (+radial).
+            mesh.triangle(a, e, c)
+            mesh.triangle(a, c, b)
+
+
+def sliver_sphere(mesh, centre, radius, segments, bands):
+    """A UV sphere of many meridians and few bands: every triangle is a thin lune piece, and
+    `segments` of them meet at each pole."""
+    def vertex(k, b):
+        theta = math.pi * b / bands
+        phi = 2.0 * math.pi * k / segments
+        nrm = [math.sin(theta) * math.cos(phi), math.cos(theta), math.sin(theta) * math.sin(phi)]
+        return mesh.vertex(add(centre, mul(nrm, radius)), nrm, [k / segments, b / bands])
+
+    for b in range(bands):
+        for k in range(segments):
+            a, c = vertex(k, b), vertex(k + 1, b)
+            e, f = vertex(k + 1, b + 1), vertex(k, b + 1)
+            mesh.triangle(a, c, e)
+            mesh.triangle(a, e, f)
+
+
+def sliver_disk(mesh, centre, normal, radius, segments):
+    """A triangle fan of `segments` slivers round the centre, in the plane of `normal`."""
+    normal = normalize(normal)
+    t = normalize(cross(normal, [0.3, 1.0, 0.2]))
+    b = cross(normal, t)
+    mid = mesh.vertex(centre, normal, [0.5, 0.5])
+    rim = []
+    for k in range(segments):
+        a = 2.0 * math.pi * k / segments
+        p = add(centre, add(mul(t, radius * math.cos(a)), mul(b, radius * math.sin(a))))
+        rim.append(mesh.vertex(p, normal, [0.5 + 0.5 * math.cos(a), 0.5 + 0.5 * math.sin(a)]))
+    for k in range(segments):
+        # t x b = normal, so increasing angle is counter-clockwise seen from the front.
+        mesh.triangle(mid, rim[k], rim[(k + 1) % segments])
+
+
+def sliver_room(out):
+    """An 8 x 3 x 6 m closed room. Floor, ceiling and walls are cut into 1.5 m x 5 mm slivers
+    (aspect ratio 300) at a different angle on each surface, none along an axis; in the room
+    stand two twisted columns, a sphere of 1000 meridians and two tilted fans of 1500 slivers.
+    A small emissive panel under the ceiling lights it. Every triangle's bounding box is much
+    larger than the triangle, and they overlap heavily: plain object-split SAH cannot separate
+    them, spatial splits can."""
+    folder = os.path.join(out, 'sliver-room')
+    sx, h, sz = 4.0, 3.0, 3.0
+    width, length = 0.005, 1.5
+    walls = SliverMesh('walls', 0)
+    deg = math.radians
+    # (origin, eu, ev, size, angle); eu x ev faces into the room.
+    surfaces = (
+        ([-sx, 0.0, sz], [1, 0, 0], [0, 0, -1], (2 * sx, 2 * sz), deg(35)),   # floor, +y
+        ([-sx, h, -sz], [1, 0, 0], [0, 0, 1], (2 * sx, 2 * sz), deg(55)),     # ceiling, -y
+        ([-sx, 0.0, -sz], [1, 0, 0], [0, 1, 0], (2 * sx, h), deg(30)),        # back, +z
+        ([sx, 0.0, sz], [-1, 0, 0], [0, 1, 0], (2 * sx, h), deg(50)),         # front, -z
+        ([-sx, 0.0, sz], [0, 0, -1], [0, 1, 0], (2 * sz, h), deg(40)),        # left, +x
+        ([sx, 0.0, -sz], [0, 0, 1], [0, 1, 0], (2 * sz, h), deg(60)),         # right, -x
+    )
+    for origin, eu, ev, size, angle in surfaces:
+        sliver_rect(walls, [float(c) for c in origin], [float(c) for c in eu],
+                    [float(c) for c in ev], size, angle, width, length)
+    objects = SliverMesh('objects', 1)
+    twisted_column(objects, [-2.2, 0.0, -1.6], 0.3, h, 400, 4, 40)
+    twisted_column(objects, [2.0, 0.0, -1.8], 0.25, h, 400, 4, -40)
+    sliver_sphere(objects, [0.3, 0.7, -0.6], 0.7, 1000, 4)
+    shiny = SliverMesh('fans', 2)
+    sliver_disk(shiny, [-1.2, 1.2, 0.6], [0.5, 0.6, 0.62], 0.6, 1500)
+    sliver_disk(shiny, [1.6, 0.9, 0.4], [-0.7, 0.5, 0.5], 0.5, 1500)
+    light = Mesh('light', 3)
+    light.rect(1, h - 0.02, [-0.6, -0.5], [0.6, 0.5], -1)
+    materials = [
+        material('walls', WHITE, roughness=1.0),
+        material('objects', [0.6, 0.45, 0.3], roughness=0.8),
+        material('fans', [0.3, 0.45, 0.65], roughness=0.4),
+        material('light', [0.0, 0.0, 0.0], roughness=1.0, emissive=[1.0, 0.92, 0.8],
+                 strength=60.0, double_sided=False),
+    ]
+    tris = write_gltf(folder, 'sliver-room', [walls, objects, shiny, light], materials)
+    cam = {'position': [3.3, 1.7, 2.5], 'target': [-1.0, 1.0, -1.2], 'up': [0, 1, 0],
+           'verticalFovDegrees': 60}
+    write_description(os.path.join(out, 'sliver-room.scene.json'), {
+        'gltf': 'sliver-room/sliver-room.gltf',
+        'description': 'Sliver room (generated): a BVH stress scene whose every surface is cut '
+                       'into long thin triangles (aspect ratio 100-1000) diagonal to the axes, '
+                       'so that their bounding boxes overlap heavily. Lit by a small panel '
+                       'under the ceiling.',
+        'camera': cam,
+    })
+    return tris
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--out', default=HERE, help='folder to write into (default: this one)')
     args = parser.parse_args()
     for name, make in (('ajar-door', ajar_door), ('cornell-indirect', cornell_indirect),
                        ('glossy-floor', glossy_floor),
-                       ('glossy-floor-sun-moved', glossy_floor_sun_moved)):
+                       ('glossy-floor-sun-moved', glossy_floor_sun_moved),
+                       ('sliver-room', sliver_room)):
         print('%s: %d triangles' % (name, make(args.out)))
 
 

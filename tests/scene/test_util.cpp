@@ -234,8 +234,9 @@ std::vector<Ray> randomRays(const Scene& scene, size_t count, uint32_t seed) {
 std::optional<Hit> bruteForceClosest(const Scene& scene, const Ray& ray) {
   Ray current = ray;
   std::optional<Hit> closest;
+  WatertightRay sheared = prepareWatertight(ray);
   for (uint32_t t = 0; t < scene.triangleCount(); ++t) {
-    if (auto hit = intersectTriangle(current, sceneTriangle(scene, t))) {
+    if (auto hit = intersectTriangle(current, sheared, sceneTriangle(scene, t))) {
       closest = hit;
       current.tMax = hit->t;
     }
@@ -244,9 +245,98 @@ std::optional<Hit> bruteForceClosest(const Scene& scene, const Ray& ray) {
 }
 
 bool bruteForceAny(const Scene& scene, const Ray& ray) {
+  WatertightRay sheared = prepareWatertight(ray);
   for (uint32_t t = 0; t < scene.triangleCount(); ++t)
-    if (intersectTriangle(ray, sceneTriangle(scene, t))) return true;
+    if (intersectTriangle(ray, sheared, sceneTriangle(scene, t))) return true;
   return false;
+}
+
+void TestMesh::append(const TestMesh& other) {
+  auto base = static_cast<uint32_t>(positions.size());
+  positions.insert(positions.end(), other.positions.begin(), other.positions.end());
+  for (uint32_t i : other.indices) indices.push_back(base + i);
+}
+
+TestMesh sliverMesh(size_t count, uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u01(0.0f, 1.0f);
+  auto unitVector = [&] {
+    float z = 1.0f - 2.0f * u01(rng), phi = 6.28318530718f * u01(rng);
+    float r = std::sqrt(std::max(0.0f, 1.0f - z * z));
+    return glm::vec3(r * std::cos(phi), r * std::sin(phi), z);
+  };
+  TestMesh m;
+  for (size_t i = 0; i < count; ++i) {
+    float length = 0.3f + 0.6f * u01(rng);
+    glm::vec3 along = unitVector();
+    glm::vec3 across = glm::normalize(glm::cross(along, unitVector()));
+    glm::vec3 start = glm::vec3(u01(rng), u01(rng), u01(rng)) * (1.0f - length) +
+                      glm::vec3(0.5f * length) - 0.5f * length * along;
+    auto base = static_cast<uint32_t>(m.positions.size());
+    m.positions.insert(
+        m.positions.end(),
+        {start, start + length * along, start + 0.5f * length * along + length / 300.0f * across});
+    m.indices.insert(m.indices.end(), {base, base + 1, base + 2});
+  }
+  return m;
+}
+
+TestMesh sliverSphere(glm::vec3 centre, float radius, uint32_t segments, uint32_t bands) {
+  TestMesh m;
+  m.positions.push_back(centre + glm::vec3(0, radius, 0));  // north pole: vertex 0
+  for (uint32_t b = 1; b < bands; ++b) {
+    float theta = 3.14159265f * float(b) / float(bands);
+    for (uint32_t k = 0; k < segments; ++k) {
+      float phi = 6.28318530718f * float(k) / float(segments);
+      m.positions.push_back(centre + radius * glm::vec3(std::sin(theta) * std::cos(phi),
+                                                        std::cos(theta),
+                                                        std::sin(theta) * std::sin(phi)));
+    }
+  }
+  auto south = static_cast<uint32_t>(m.positions.size());
+  m.positions.push_back(centre - glm::vec3(0, radius, 0));
+  auto ring = [&](uint32_t b, uint32_t k) { return 1 + (b - 1) * segments + k % segments; };
+  for (uint32_t k = 0; k < segments; ++k) {
+    m.indices.insert(m.indices.end(), {0, ring(1, k + 1), ring(1, k)});
+    for (uint32_t b = 1; b + 1 < bands; ++b) {
+      m.indices.insert(m.indices.end(), {ring(b, k), ring(b, k + 1), ring(b + 1, k + 1)});
+      m.indices.insert(m.indices.end(), {ring(b, k), ring(b + 1, k + 1), ring(b + 1, k)});
+    }
+    m.indices.insert(m.indices.end(), {ring(bands - 1, k), ring(bands - 1, k + 1), south});
+  }
+  return m;
+}
+
+TestMesh sliverFan(glm::vec3 centre, glm::vec3 normal, float radius, uint32_t segments) {
+  glm::vec3 n = glm::normalize(normal);
+  glm::vec3 t = glm::normalize(glm::cross(n, glm::vec3(0.3f, 1.0f, 0.2f)));
+  glm::vec3 b = glm::cross(n, t);
+  TestMesh m;
+  m.positions.push_back(centre);
+  for (uint32_t k = 0; k < segments; ++k) {
+    float a = 6.28318530718f * float(k) / float(segments);
+    m.positions.push_back(centre + radius * (std::cos(a) * t + std::sin(a) * b));
+  }
+  for (uint32_t k = 0; k < segments; ++k)
+    m.indices.insert(m.indices.end(), {0, 1 + k, 1 + (k + 1) % segments});
+  return m;
+}
+
+Scene sceneOf(const TestMesh& mesh) {
+  Scene s;
+  for (const glm::vec3& p : mesh.positions) {
+    Vertex v;
+    v.position = p;
+    s.vertices.push_back(v);
+    s.bounds.extend(p);
+  }
+  s.indices = mesh.indices;
+  s.triangleMaterials.assign(mesh.indices.size() / 3, 0);
+  Material white;
+  white.baseColorFactor = glm::vec4(0.8f, 0.8f, 0.8f, 1.0f);
+  white.metallicFactor = 0.0f;
+  s.materials = {white};
+  return s;
 }
 
 }  // namespace guidegraph::test

@@ -85,4 +85,24 @@ std::optional<Hit> bruteForceClosest(const Scene& scene, const Ray& ray);
 bool bruteForceAny(const Scene& scene, const Ray& ray);
 BvhTriangle sceneTriangle(const Scene& scene, uint32_t t);
 
+// ---- Generated meshes for the BVH tests ------------------------------------------------------
+
+struct TestMesh {
+  std::vector<glm::vec3> positions;
+  std::vector<uint32_t> indices;
+  void append(const TestMesh& other);
+};
+
+// `count` long thin triangles (0.3..0.9 long, 1/300 of that wide) at random positions and
+// orientations inside the unit cube: their boxes are mostly empty and overlap heavily, the
+// worst case of object-split SAH.
+TestMesh sliverMesh(size_t count, uint32_t seed);
+// A closed UV sphere of shared vertices: many meridians, few bands, so every triangle is a
+// sliver and `segments` of them meet at each pole.
+TestMesh sliverSphere(glm::vec3 centre, float radius, uint32_t segments, uint32_t bands);
+// A flat triangle fan of `segments` slivers round a shared centre vertex.
+TestMesh sliverFan(glm::vec3 centre, glm::vec3 normal, float radius, uint32_t segments);
+// The mesh as a Scene with one white diffuse material.
+Scene sceneOf(const TestMesh& mesh);
+
 }  // namespace guidegraph::test

@@ -1,48 +1,48 @@
-// guidegraph BVH: a binned-SAH bounding volume hierarchy over triangles, built on the CPU and
-// laid out for a stack-based traversal in GLSL (no ray tracing extensions needed).
+// guidegraph BVH: a bounding volume hierarchy over triangles, built on the CPU and laid out for
+// a stack-based traversal in GLSL (no ray tracing extensions needed).
 //
-// GPU layout (both arrays are std430-compatible, 16-byte aligned structs):
+// The builder makes a binary tree by binned SAH with spatial splits (SBVH, Stich et al. 2009):
+// where the children of the best object split would overlap, it also tries planes that cut
+// triangles, and a triangle cut by a chosen plane is referenced from both sides with its
+// bounds clipped to each (long thin diagonal triangles, whose boxes are mostly empty, are
+// what this fixes). The binary tree is then collapsed into 4-wide nodes, which the GPU and
+// the CPU reference walk nearest child first. Triangles are tested with the watertight
+// algorithm of Woop, Benthin and Wald (2013): a ray through a shared edge or vertex never
+// slips between the triangles that meet there.
 //
-//   struct BvhNode {            // 32 bytes
-//     vec3 boundsMin;
-//     uint leftOrFirst;         // interior: index of the left child; the right child is
-//                               //           leftOrFirst + 1 (siblings are adjacent)
-//                               // leaf:     index of its first triangle in the triangle array
-//     vec3 boundsMax;
-//     uint countAndAxis;        // bits 0..29: triangle count (0 for interior nodes)
-//                               // bits 30..31: split axis (0 x, 1 y, 2 z) of interior nodes
+// GPU layout (std430, 16-byte aligned structs):
+//
+//   struct BvhNode {            // 112 bytes: one 4-wide node, child bounds as structure of arrays
+//     vec4 minX, maxX, minY, maxY, minZ, maxZ;   // component i: the box of child i
+//     uvec4 child;              // component i: kBvhEmptyChild (no child), an interior child's
+//                               // node index (bits 28..31 zero), or a leaf: triangle count in
+//                               // bits 28..31 (1..15), index of its first triangle below
 //   };
-//   struct BvhTriangle {        // 48 bytes, triangles reordered so each leaf's are contiguous
-//     vec3 v0; uint triangleIndex;   // triangleIndex: the Scene triangle (material, normals..)
-//     vec3 v1; uint pad0;
+//   struct BvhTriangle {        // 48 bytes, in leaf order; a triangle that spatial splits cut
+//     vec3 v0; uint triangleIndex;   // is here once for each leaf it is in
+//     vec3 v1; uint pad0;            // triangleIndex: the Scene triangle (material, normals..)
 //     vec3 v2; uint pad1;
 //   };
 //
-// Node 0 is the root. A root that is a leaf (tiny scenes) is handled like any other leaf.
-// Traversal sketch (closest hit), matching intersectClosest() below (which also tests the
-// root's box first, an optional early-out). slab() is the usual slab test returning the entry
-// distance, with the far distances scaled by (1 + 2 * gamma(3)) ~ 1 + 3.6e-7 so rounding
-// never culls a flat box around an axis-aligned wall:
+// Node 0 is the root; a scene of a few triangles is a root whose only child is a leaf.
+// Traversal sketch (closest hit), matching intersectClosest() below. slab() is the usual slab
+// test returning the entry distance, with the far distances scaled by (1 + 2 * gamma(3)) so
+// rounding never culls a flat box around an axis-aligned wall; the stack keeps each entry's
+// distance so that what lies beyond the closest hit so far is dropped unvisited:
 //
-//   uint stack[BVH_STACK_SIZE]; uint sp = 0; uint node = 0;
-//   while (true) {
-//     if (isLeaf(nodes[node])) {
-//       for (i in leaf triangles) intersect, shrink tMax on hit;
-//       if (sp == 0) break; node = stack[--sp];
-//     } else {
-//       uint l = leftOrFirst, r = l + 1; float tl = slab(l), tr = slab(r);   // inf on miss
-//       if (tl > tr) { swap(l, r); swap(tl, tr); }
-//       if (tl == inf) { if (sp == 0) break; node = stack[--sp]; }
-//       else { node = l; if (tr != inf) stack[sp++] = r; }
-//     }
-//   }
+//   stack = []; current = root node
+//   loop:
+//     if current is a leaf: test its triangles, shrinking tMax
+//     else: t[i] = slab(child i) for the 4 children (inf: missed or empty), sort them by t,
+//           push all hit children but the nearest, far ones first; current = the nearest
+//           (or pop, if none was hit)
+//     pop entries until one starts before tMax; stop when the stack is empty
 //
-// The stack never holds more than Bvh::stats.maxDepth entries; the builder keeps maxDepth at
-// or below BvhBuildOptions::maxDepth (default 48) by switching to median splits when needed.
+// The stack never holds more than Bvh::stats.maxStackEntries (<= kBvhStackSize) entries.
 //
 // Storage buffers on the target are capped at 128 MiB: nodes and triangles are plain flat
 // vectors so callers can split them across several buffers if they ever exceed that
-// (Sponza, 187k triangles: ~2.4 MiB of nodes, ~9 MiB of triangles).
+// (Sponza, 187k triangles: ~1.3 MiB of nodes, ~12 MiB of triangles).
 
 #pragma once
 
@@ -57,20 +57,51 @@ namespace guidegraph {
 
 struct Scene;
 
-struct BvhNode {
+// A node of the binary tree the builder makes (Bvh::binaryNodes): kept for statistics and
+// tests; the GPU and the traversal below use the 4-wide BvhNode.
+struct BvhBinaryNode {
   static constexpr uint32_t kCountMask = (1u << 30) - 1;
   static constexpr uint32_t kAxisShift = 30;
 
   glm::vec3 boundsMin{0.0f};
-  uint32_t leftOrFirst = 0;
+  uint32_t leftOrFirst = 0;  // interior: left child, the right is leftOrFirst + 1; leaf: first
+                             // triangle
   glm::vec3 boundsMax{0.0f};
-  uint32_t countAndAxis = 0;
+  uint32_t countAndAxis = 0;  // bits 0..29 triangle count (0: interior), 30..31 split axis
 
   bool isLeaf() const { return triangleCount() != 0; }
   uint32_t triangleCount() const { return countAndAxis & kCountMask; }
   uint32_t splitAxis() const { return countAndAxis >> kAxisShift; }
 };
-static_assert(sizeof(BvhNode) == 32, "BvhNode must match its std430 layout");
+static_assert(sizeof(BvhBinaryNode) == 32);
+
+constexpr uint32_t kBvhWidth = 4;
+constexpr uint32_t kBvhEmptyChild = 0xffffffffu;
+constexpr uint32_t kBvhLeafCountShift = 28;
+constexpr uint32_t kBvhMaxLeafTriangles = 15;  // what 4 bits of a child entry hold
+constexpr uint32_t kBvhIndexMask = (1u << kBvhLeafCountShift) - 1;
+// Entries of the traversal stack (BVH_STACK_SIZE in passes/common/scene_bvh.glsl). A 4-wide
+// node pushes up to 3, so this is more than the binary depth limit (63); a tree that could
+// still need more is collapsed 2-wide instead.
+constexpr uint32_t kBvhStackSize = 96;
+
+// One 4-wide node: the boxes of up to four children, as the GPU reads them.
+struct BvhNode {
+  glm::vec4 minX{0.0f}, maxX{0.0f}, minY{0.0f}, maxY{0.0f}, minZ{0.0f}, maxZ{0.0f};
+  glm::uvec4 child{kBvhEmptyChild};
+
+  static uint32_t leafEntry(uint32_t first, uint32_t count) {
+    return count << kBvhLeafCountShift | first;
+  }
+  bool hasChild(uint32_t i) const { return child[i] != kBvhEmptyChild; }
+  bool isLeaf(uint32_t i) const { return hasChild(i) && leafCount(i) != 0; }
+  uint32_t leafCount(uint32_t i) const { return child[i] >> kBvhLeafCountShift; }
+  // An interior child's node index or a leaf's first triangle.
+  uint32_t index(uint32_t i) const { return child[i] & kBvhIndexMask; }
+  glm::vec3 childMin(uint32_t i) const { return {minX[i], minY[i], minZ[i]}; }
+  glm::vec3 childMax(uint32_t i) const { return {maxX[i], maxY[i], maxZ[i]}; }
+};
+static_assert(sizeof(BvhNode) == 112, "BvhNode must match its std430 layout");
 
 struct BvhTriangle {
   glm::vec3 v0{0.0f};
@@ -84,23 +115,44 @@ static_assert(sizeof(BvhTriangle) == 48, "BvhTriangle must match its std430 layo
 
 struct BvhBuildOptions {
   uint32_t binCount = 16;         // SAH bins per axis (2..64)
-  uint32_t maxLeafTriangles = 4;  // leaves hold 1..maxLeafTriangles triangles
+  uint32_t maxLeafTriangles = 4;  // leaves hold 1..maxLeafTriangles triangles (at most 15)
   float traversalCost = 1.0f;     // SAH cost of visiting a node, relative to...
   float intersectionCost = 1.0f;  // ...the cost of one ray-triangle test
-  uint32_t maxDepth = 48;         // bounds the traversal stack; leave room for log2(N)
+  uint32_t maxDepth = 48;         // of the binary tree; leave room for log2(N)
+  // Spatial splits (SBVH). They are tried at nodes whose best object split leaves children
+  // overlapping by more than spatialSplitAlpha of the root's surface area (Stich et al.'s
+  // alpha), and taken while the triangle references stay within (1 + duplicationBudget) x the
+  // triangle count.
+  bool spatialSplits = true;
+  uint32_t spatialBinCount = 16;    // 2..64
+  float spatialSplitAlpha = 1e-3f;  // Stich et al. use 1e-5: a better tree, 3x the build time
+  float duplicationBudget = 0.5f;
+  // Early split clipping (Ernst and Greiner 2007) before the build: triangles whose box is
+  // much larger than they are (slivers diagonal to the axes) are cut in halves along their
+  // box's longest axis, the worst first, into at most (1 + presplitBudget) x the triangle
+  // count references. Spatial splits alone cannot fix a surface made only of slivers: every
+  // point of it lies in the boxes of about aspect-ratio many of them.
+  float presplitBudget = 7.0f;
 };
 
 struct BvhBuildStats {
   double buildSeconds = 0.0;
-  uint32_t nodeCount = 0;
-  uint32_t leafCount = 0;
-  uint32_t maxDepth = 0;  // root = depth 0
-  float sahCost = 0.0f;   // expected cost per ray, in units of intersectionCost
+  uint32_t nodeCount = 0;       // binary nodes
+  uint32_t leafCount = 0;       // binary leaves
+  uint32_t maxDepth = 0;        // of the binary tree, root = depth 0
+  float sahCost = 0.0f;         // of the binary tree: expected cost per ray, in units of
+                                // intersectionCost
+  uint32_t referenceCount = 0;  // triangles in leaves, duplicates of split ones included
+  uint32_t spatialSplitCount = 0;
+  uint32_t wideNodeCount = 0;
+  uint32_t maxStackEntries = 0;  // the most the traversal stack can hold on this tree
 };
 
 struct Bvh {
-  std::vector<BvhNode> nodes;          // nodes[0] is the root
-  std::vector<BvhTriangle> triangles;  // reordered; leaves index into this
+  std::vector<BvhNode> nodes;              // 4-wide, nodes[0] is the root
+  std::vector<BvhTriangle> triangles;      // in leaf order; leaves index into this
+  std::vector<BvhBinaryNode> binaryNodes;  // the tree before collapsing; leaves index into
+                                           // `triangles` too
   BvhBuildStats stats;
 
   bool empty() const { return triangles.empty(); }
@@ -109,8 +161,9 @@ struct Bvh {
 };
 
 // Builds over triangles given as positions + 3 indices per triangle. BvhTriangle::triangleIndex
-// refers to the triangle's position in `indices` / 3. Degenerate triangles are kept (they never
-// report hits). Throws guidegraph::Error on out-of-range indices or bad options.
+// refers to the triangle's position in `indices` / 3. Every triangle is in at least one leaf
+// (in exactly one without spatial splits); degenerate ones are kept (they never report hits).
+// Throws guidegraph::Error on out-of-range indices or bad options.
 Bvh buildBvh(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
              const BvhBuildOptions& options = {});
 // Builds over all triangles of a scene.
@@ -133,9 +186,20 @@ struct Hit {
   uint32_t triangleIndex = 0;  // the original (scene) triangle index
 };
 
-// Moeller-Trumbore ray-triangle test, shared by the BVH traversal and brute-force checks so
-// both give bit-identical t for the same triangle. Not watertight: a ray exactly through a
-// shared edge may, rarely, slip between the two triangles.
+// The watertight ray-triangle test (Woop, Benthin, Wald 2013), shared by the BVH traversal and
+// brute-force checks so both give bit-identical t for the same triangle. The ray is sheared
+// so that it runs along +z from the origin, and the three 2D edge functions of the sheared
+// triangle decide the hit: a shared edge gets exactly negated edge functions in its two
+// triangles, so a ray through it hits at least one of them (both, when it is exactly on it).
+// Both faces are hit; degenerate triangles and rays in the triangle's plane never are.
+struct WatertightRay {
+  glm::vec3 origin{0.0f};
+  int kx = 0, ky = 1, kz = 2;  // the axes permuted so that |direction[kz]| is the largest
+  glm::vec3 shear{0.0f};       // direction[kx] / direction[kz], direction[ky] / .., 1 / ..
+};
+WatertightRay prepareWatertight(const Ray& ray);
+std::optional<Hit> intersectTriangle(const Ray& ray, const WatertightRay& sheared,
+                                     const BvhTriangle& triangle);
 std::optional<Hit> intersectTriangle(const Ray& ray, const BvhTriangle& triangle);
 
 // Nearest hit along the ray, if any.
