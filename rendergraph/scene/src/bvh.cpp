@@ -26,6 +26,11 @@ namespace {
 constexpr uint32_t kMaxBins = 64;
 // Builds of fewer references stay on one thread (a thread costs more than they take).
 constexpr size_t kParallelBuildReferences = 20000;
+// What 28-bit leaf entries can address (a leaf of 15 must not read as kBvhEmptyChild).
+constexpr uint64_t kMaxReferences = kBvhIndexMask - kBvhMaxLeafTriangles;
+// Presplitting adds at most this many references, whatever the budget: memory stays bounded
+// on very large scenes (4M x 48 bytes of BvhTriangle).
+constexpr uint64_t kMaxPresplitPieces = uint64_t(1) << 22;
 constexpr float kInf = std::numeric_limits<float>::infinity();
 
 struct Reference {
@@ -93,10 +98,8 @@ void validate(std::span<const glm::vec3> positions, std::span<const uint32_t> in
   if (indices.size() % 3 != 0)
     throw Error("buildBvh: index count " + std::to_string(indices.size()) +
                 " is not a multiple of 3");
-  // Duplicates of split triangles must still fit the 28-bit child entries.
-  if (double(indices.size() / 3) * (1.0 + std::max(0.0f, options.presplitBudget)) *
-          (1.0 + std::max(0.0f, options.duplicationBudget)) >=
-      double(kBvhIndexMask - kBvhMaxLeafTriangles))
+  // Leaves address their first triangle with 28 bits; the budgets shrink to stay within them.
+  if (indices.size() / 3 > kMaxReferences)
     throw Error("buildBvh: too many triangles for 28-bit node entries");
   for (size_t i = 0; i < indices.size(); ++i) {
     if (indices[i] >= positions.size())
@@ -149,7 +152,8 @@ class Builder {
   std::vector<Reference> presplit(std::vector<Reference> refs) const {
     constexpr uint32_t kMaxLevels = 10;
     auto n = refs.size();
-    auto limit = static_cast<uint64_t>(double(n) * (1.0 + options_.presplitBudget));
+    auto limit = std::min({static_cast<uint64_t>(double(n) * (1.0 + options_.presplitBudget)),
+                           n + kMaxPresplitPieces, kMaxReferences});
     if (n == 0 || limit <= n) return refs;
     std::vector<float> ratio(n);
     for (size_t i = 0; i < n; ++i) {
@@ -167,7 +171,8 @@ class Builder {
     // Below this ratio a triangle's box is no worse than a well-shaped triangle's (2 to 6)
     // by enough to pay for more references.
     float threshold = 32.0f;
-    for (; threshold < 65536.0f; threshold *= 2.0f) {
+    for (;; threshold *= 2.0f) {
+      if (threshold > 65536.0f) return refs;  // the budget cannot even cover the worst ones
       uint64_t pieces = 0;
       for (float r : ratio) pieces += uint64_t(1) << levels(r, threshold);
       if (pieces <= limit) break;
@@ -200,8 +205,10 @@ class Builder {
   void build(std::vector<Reference> refs, std::vector<uint32_t>& order,
              std::vector<BvhBinaryNode>& nodes, BvhBuildStats& stats) {
     auto n = refs.size();
-    auto budget = static_cast<uint64_t>(
-        double(n) * (options_.spatialSplits ? options_.duplicationBudget : 0.0f));
+    auto budget = std::min<uint64_t>(
+        static_cast<uint64_t>(double(n) *
+                              (options_.spatialSplits ? options_.duplicationBudget : 0.0f)),
+        kMaxReferences - n);
     Bounds3 root;
     for (const Reference& r : refs) root = merge(root, r.bounds);
     rootArea_ = halfArea(root);
