@@ -42,7 +42,8 @@
 //
 // Storage buffers on the target are capped at 128 MiB: nodes and triangles are plain flat
 // vectors so callers can split them across several buffers if they ever exceed that
-// (Sponza, 187k triangles: ~1.3 MiB of nodes, ~12 MiB of triangles).
+// (Sponza, 187k triangles: 6 MiB of nodes, 11 MiB of triangles; the sliver room, 82k
+// triangles cut into 558k references: 9 + 26 MiB).
 
 #pragma once
 
@@ -121,16 +122,16 @@ struct BvhBuildOptions {
   uint32_t maxDepth = 48;         // of the binary tree; leave room for log2(N)
   // Spatial splits (SBVH). They are tried at nodes whose best object split leaves children
   // overlapping by more than spatialSplitAlpha of the root's surface area (Stich et al.'s
-  // alpha), and taken while the triangle references stay within (1 + duplicationBudget) x the
-  // triangle count.
+  // alpha), and taken while they add at most duplicationBudget x the references the build
+  // started with; each split shares what is left between its children by their size.
   bool spatialSplits = true;
   uint32_t spatialBinCount = 16;    // 2..64
   float spatialSplitAlpha = 1e-3f;  // Stich et al. use 1e-5: a better tree, 3x the build time
   float duplicationBudget = 0.5f;
   // Early split clipping (Ernst and Greiner 2007) before the build: triangles whose box is
   // much larger than they are (slivers diagonal to the axes) are cut in halves along their
-  // box's longest axis, the worst first, into at most (1 + presplitBudget) x the triangle
-  // count references. Spatial splits alone cannot fix a surface made only of slivers: every
+  // box's longest axis, the worst most often, into at most (1 + presplitBudget) x the
+  // triangle count references. Spatial splits alone cannot fix a surface made only of slivers: every
   // point of it lies in the boxes of about aspect-ratio many of them.
   float presplitBudget = 7.0f;
 };
@@ -162,7 +163,8 @@ struct Bvh {
 
 // Builds over triangles given as positions + 3 indices per triangle. BvhTriangle::triangleIndex
 // refers to the triangle's position in `indices` / 3. Every triangle is in at least one leaf
-// (in exactly one without spatial splits); degenerate ones are kept (they never report hits).
+// (in exactly one without spatial splits and presplitting), never twice in one; degenerate
+// ones are kept (they never report hits).
 // Throws guidegraph::Error on out-of-range indices or bad options.
 Bvh buildBvh(std::span<const glm::vec3> positions, std::span<const uint32_t> indices,
              const BvhBuildOptions& options = {});
