@@ -118,11 +118,13 @@ std::shared_ptr<const Scene> maskedScreenScene() {
 }
 
 struct GpuHit {
-  float t, b1, b2, triangle;  // triangle -1: no hit
+  float t, b1, b2;
+  int64_t triangle;  // -1: no hit
+  bool occluded;     // the any-hit answer for the same ray
 };
 
-// Closest-hit camera rays over the view, closest-hit rays in random directions from random
-// points inside the bounds, and shadow rays (any hit, finite tMax) between random points.
+// Camera rays over the view and rays in random directions from random points inside the
+// bounds (closest hit), and shadow rays between random points (any hit, finite tMax; w = 1).
 std::vector<glm::vec4> makeRays(const Scene& scene, uint32_t perKind, uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
@@ -153,6 +155,7 @@ std::vector<glm::vec4> makeRays(const Scene& scene, uint32_t perKind, uint32_t s
   return rays;
 }
 
+// tests/shaders/harness/trace_rays.comp: per ray its closest hit and its any-hit answer.
 std::vector<GpuHit> traceOn(Device& device, std::shared_ptr<const Scene> scene,
                             const std::vector<glm::vec4>& rays) {
   GpuScene gpu(device, scene);
@@ -161,20 +164,27 @@ std::vector<GpuHit> traceOn(Device& device, std::shared_ptr<const Scene> scene,
   ComputeProgram program(device, shaders, "harness/trace_rays.comp", gpu.defines());
   uint32_t count = uint32_t(rays.size() / 2);
   HostBuffer rayBuffer(device, rays.size() * sizeof(glm::vec4)),
-      hitBuffer(device, uint64_t(count) * sizeof(GpuHit));
+      results(device, uint64_t(count) * 2 * sizeof(glm::uvec4));
   rayBuffer.write(std::span<const glm::vec4>(rays));
   gpu.bind(program);
   program.set("rays", rayBuffer.buffer());
-  program.set("hits", hitBuffer.buffer());
+  program.set("results", results.buffer());
   program.setConstant("count", count);
   dispatchAndWait(device, program, count);
-  return hitBuffer.read<GpuHit>(count);
+  std::vector<glm::uvec4> raw = results.read<glm::uvec4>(size_t(count) * 2);
+  std::vector<GpuHit> hits(count);
+  for (uint32_t i = 0; i < count; ++i) {
+    const glm::uvec4& h = raw[2 * i];
+    hits[i] = {std::bit_cast<float>(h.x), std::bit_cast<float>(h.y), std::bit_cast<float>(h.z),
+               h.w == 0xffffffffu ? int64_t(-1) : int64_t(h.w), raw[2 * i + 1].x != 0u};
+  }
+  return hits;
 }
 
 class TracingAgreement : public ::testing::TestWithParam<const char*> {};
 
 // Both paths find the same triangle at the same distance; they may differ only for rays
-// through shared edges, where neither triangle test is watertight against the other.
+// through shared edges, where the driver's triangle test and ours round differently.
 TEST_P(TracingAgreement, RayQueriesFindTheBvhHits) {
   std::string why;
   std::unique_ptr<Device> rayQuery = rayQueryDevice(why);
@@ -192,10 +202,10 @@ TEST_P(TracingAgreement, RayQueriesFindTheBvhHits) {
     bool anyHit = rays[2 * i + 1].w != 0.0f;
     if (anyHit) {
       ++shadowRays;
-      sameOcclusion += (a[i].triangle >= 0.0f) == (b[i].triangle >= 0.0f);
+      sameOcclusion += a[i].occluded == b[i].occluded;
       continue;
     }
-    if (a[i].triangle < 0.0f && b[i].triangle < 0.0f) continue;
+    if (a[i].triangle < 0 && b[i].triangle < 0) continue;
     ++hits;
     if (a[i].triangle == b[i].triangle) {
       ++sameTriangle;
@@ -204,7 +214,7 @@ TEST_P(TracingAgreement, RayQueriesFindTheBvhHits) {
     }
     Ray ray{glm::vec3(rays[2 * i]), glm::vec3(rays[2 * i + 1])};
     auto reference = intersectClosest(cpu, ray);
-    if (a[i].triangle >= 0.0f && (!reference || float(reference->triangleIndex) != a[i].triangle)) {
+    if (a[i].triangle >= 0 && (!reference || int64_t(reference->triangleIndex) != a[i].triangle)) {
       ++maskedByAlpha;
     }
   }
