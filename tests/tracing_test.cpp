@@ -15,13 +15,17 @@
 namespace guidegraph::test {
 namespace {
 
-Device makeDevice(const std::string& tracing) {
+DeviceOptions lavapipeOptions(const std::string& tracing) {
   DeviceOptions options;
   options.validation = true;
   options.synchronizationValidation = true;
   options.selection = "lavapipe";
   options.tracing = tracing;
-  return Device(options);
+  return options;
+}
+
+Device makeDevice(const std::string& tracing) {
+  return Device(lavapipeOptions(tracing));
 }
 
 // Lavapipe with ray queries, or null (and the reason) where this driver has none.
@@ -29,16 +33,11 @@ std::unique_ptr<Device> rayQueryDevice(std::string& why) {
   Device& probe = sharedDevice();
   if (!supportsRayQuery(probe.physicalDevice())) {
     why = probe.name() +
-          " has no VK_KHR_ray_query (Mesa >= 24 has it; scripts/setup.sh installs "
-          "bookworm-backports' Mesa 25)";
+          " has no VK_KHR_ray_query (Mesa 25's lavapipe has it; scripts/setup.sh installs it "
+          "from bookworm-backports)";
     return nullptr;
   }
-  DeviceOptions options;
-  options.validation = true;
-  options.synchronizationValidation = true;
-  options.selection = "lavapipe";
-  options.tracing = "ray-query";
-  return std::make_unique<Device>(options);
+  return std::make_unique<Device>(lavapipeOptions("ray-query"));
 }
 
 void expectNoValidationMessages(const Device& device) {

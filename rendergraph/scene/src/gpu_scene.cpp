@@ -172,8 +172,10 @@ GpuScene::GpuScene(Device& device, std::shared_ptr<const Scene> scene,
   // Geometry too large for one storage-buffer descriptor is read by buffer address.
   uint64_t range = device.properties().limits.maxStorageBufferRange;
   size_t largest =
-      std::max({s.vertices.size() * sizeof(Vertex), triangles.size() * sizeof(glm::uvec4),
-                size_t(bvh_.nodeBytes()), size_t(bvh_.triangleBytes())});
+      std::max(s.vertices.size() * sizeof(Vertex), triangles.size() * sizeof(glm::uvec4));
+  if (!device.usesRayQuery()) {  // with ray queries the BVH's arrays are not uploaded
+    largest = std::max({largest, size_t(bvh_.nodeBytes()), size_t(bvh_.triangleBytes())});
+  }
   useAddresses_ = options.forceBufferAddresses || largest > range;
   if (useAddresses_ && !device.supportsBufferDeviceAddress()) {
     throw Error(s.sourcePath.string() + ": the scene's geometry needs " +
