@@ -10,46 +10,6 @@
 namespace guidegraph::test {
 namespace {
 
-std::shared_ptr<const Scene> maskedScreen() {
-  Scene s;
-  s.sourcePath = "masked-screen";
-  Material wall;
-  wall.name = "wall";
-  wall.baseColorFactor = glm::vec4(0.8f, 0.3f, 0.2f, 1.0f);
-  Material masked = wall;
-  masked.name = "masked";
-  masked.alphaMode = AlphaMode::Mask;
-  masked.baseColorFactor = glm::vec4(0.1f, 0.9f, 0.1f, 0.2f);  // alpha below the cutoff
-  Material lit = wall;
-  lit.name = "lit";
-  lit.emissiveFactor = glm::vec3(2.0f, 1.0f, 0.5f);
-  s.materials = {wall, masked, lit};
-  auto quad = [&](glm::vec3 corner, glm::vec3 u, glm::vec3 v, uint32_t material) {
-    uint32_t base = uint32_t(s.vertices.size());
-    for (glm::vec3 p : {corner, corner + u, corner + u + v, corner + v}) {
-      Vertex vertex;
-      vertex.position = p;
-      vertex.normal = glm::normalize(glm::cross(u, v));
-      s.vertices.push_back(vertex);
-      s.bounds.extend(p);
-    }
-    s.indices.insert(s.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
-    s.triangleMaterials.insert(s.triangleMaterials.end(), {material, material});
-  };
-  quad({-2, -2, -1}, {4, 0, 0}, {0, 4, 0}, 0);
-  for (int i = 0; i < 6; ++i) {
-    for (int j = 0; j < 6; ++j) {
-      quad({-1 + 0.33f * float(i), -1 + 0.33f * float(j), 0.1f * float(i)}, {0.3f, 0, 0},
-           {0, 0.3f, 0.05f}, uint32_t((i + j) % 3));
-    }
-  }
-  s.emissiveTriangles = findEmissiveTriangles(s);
-  s.camera.position = {0.3f, 0.2f, 3};
-  s.camera.target = {0, 0, 0};
-  s.camera.verticalFovDegrees = 45.0f;
-  return std::make_shared<const Scene>(std::move(s));
-}
-
 class GBufferMethods : public GraphTest, public ::testing::WithParamInterface<const char*> {
  protected:
   struct Channels {
@@ -91,7 +51,7 @@ class GBufferMethods : public GraphTest, public ::testing::WithParamInterface<co
 
 TEST_P(GBufferMethods, RayCastingWritesTheRasterGBuffer) {
   auto scene =
-      std::string(GetParam()) == "masked-screen" ? maskedScreen() : providedScene(GetParam());
+      std::string(GetParam()) == "masked-screen" ? maskedScreenScene() : providedScene(GetParam());
   GpuScene gpu(device, scene);
   const uint32_t w = 64, h = 36;
   Channels raster = render(gpu, "raster", w, h), raycast = render(gpu, "raycast", w, h);
@@ -135,9 +95,10 @@ TEST_P(GBufferMethods, RayCastingWritesTheRasterGBuffer) {
   // The depth slope is a derivative either way (the rasterizer's over a 2x2 quad, ours over
   // the hit's tangent plane): the same size, not the same value.
   if (slopeRatios.size() < covered / 4) {
-    std::printf("%s: %zu of %zu raster depth slopes are usable (the rest are 2 depth), so the "
-                "slopes are not compared on this driver\n",
-                GetParam(), slopeRatios.size(), covered);
+    std::printf(
+        "%s: %zu of %zu raster depth slopes are usable (the rest are 2 depth), so the "
+        "slopes are not compared on this driver\n",
+        GetParam(), slopeRatios.size(), covered);
     return;
   }
   std::nth_element(slopeRatios.begin(), slopeRatios.begin() + slopeRatios.size() / 2,

@@ -24,6 +24,9 @@ std::filesystem::path sourceDir();
 std::filesystem::path tempDir(const std::string& name);
 // samples/scenes/<name>.scene.json, loaded.
 std::shared_ptr<const Scene> providedScene(const std::string& name);
+// A board of quads before a wall, a third of them alpha-masked away and a third emissive: the
+// alpha-mask case for tests that compare tracing or G-buffer methods.
+std::shared_ptr<const Scene> maskedScreenScene();
 
 class GraphTest : public ::testing::Test {
  protected:

@@ -25,6 +25,48 @@ std::shared_ptr<const Scene> providedScene(const std::string& name) {
       loadScene(sourceDir() / "samples/scenes" / (name + ".scene.json")));
 }
 
+// Three materials on a 6 x 6 board of tilted quads before a wall: a wall colour, one
+// alpha-masked away (alpha below its cutoff) and one emissive. No shipped scene has alpha masks.
+std::shared_ptr<const Scene> maskedScreenScene() {
+  Scene s;
+  s.sourcePath = "masked-screen";
+  Material wall;
+  wall.name = "wall";
+  wall.baseColorFactor = glm::vec4(0.8f, 0.3f, 0.2f, 1.0f);
+  Material masked = wall;
+  masked.name = "masked";
+  masked.alphaMode = AlphaMode::Mask;
+  masked.baseColorFactor = glm::vec4(0.1f, 0.9f, 0.1f, 0.2f);  // alpha below the cutoff
+  Material lit = wall;
+  lit.name = "lit";
+  lit.emissiveFactor = glm::vec3(2.0f, 1.0f, 0.5f);
+  s.materials = {wall, masked, lit};
+  auto quad = [&](glm::vec3 corner, glm::vec3 u, glm::vec3 v, uint32_t material) {
+    uint32_t base = uint32_t(s.vertices.size());
+    for (glm::vec3 p : {corner, corner + u, corner + u + v, corner + v}) {
+      Vertex vertex;
+      vertex.position = p;
+      vertex.normal = glm::normalize(glm::cross(u, v));
+      s.vertices.push_back(vertex);
+      s.bounds.extend(p);
+    }
+    s.indices.insert(s.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+    s.triangleMaterials.insert(s.triangleMaterials.end(), {material, material});
+  };
+  quad({-2, -2, -1}, {4, 0, 0}, {0, 4, 0}, 0);
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < 6; ++j) {
+      quad({-1 + 0.33f * float(i), -1 + 0.33f * float(j), 0.1f * float(i)}, {0.3f, 0, 0},
+           {0, 0.3f, 0.05f}, uint32_t((i + j) % 3));
+    }
+  }
+  s.emissiveTriangles = findEmissiveTriangles(s);
+  s.camera.position = {0.3f, 0.2f, 3};
+  s.camera.target = {0, 0, 0};
+  s.camera.verticalFovDegrees = 45.0f;
+  return std::make_shared<const Scene>(std::move(s));
+}
+
 namespace {
 
 // This process's folder under the system temp folder; every tempDir() is inside it.

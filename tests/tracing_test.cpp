@@ -77,45 +77,6 @@ TEST(Tracing, ChoiceFollowsTheOptionAndTheDevice) {
   expectNoValidationMessages(automatic);
 }
 
-// A checkerboard screen of 8 x 8 quads in front of a wall, every other quad alpha-masked away
-// (its alpha below its cutoff): rays through those must pass to the wall, on both paths. No
-// shipped scene has alpha masks.
-std::shared_ptr<const Scene> maskedScreenScene() {
-  Scene s;
-  s.sourcePath = "masked-screen";
-  Material wall;
-  wall.name = "wall";
-  Material masked = wall;
-  masked.name = "masked";
-  masked.alphaMode = AlphaMode::Mask;
-  masked.baseColorFactor.a = 0.2f;
-  masked.alphaCutoff = 0.5f;
-  s.materials = {wall, masked};
-  auto quad = [&](glm::vec3 corner, glm::vec3 edgeU, glm::vec3 edgeV, uint32_t material) {
-    uint32_t base = uint32_t(s.vertices.size());
-    for (glm::vec3 p : {corner, corner + edgeU, corner + edgeU + edgeV, corner + edgeV}) {
-      Vertex v;
-      v.position = p;
-      v.normal = glm::normalize(glm::cross(edgeU, edgeV));
-      s.vertices.push_back(v);
-      s.bounds.extend(p);
-    }
-    s.indices.insert(s.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
-    s.triangleMaterials.insert(s.triangleMaterials.end(), {material, material});
-  };
-  quad({-2, -2, -1}, {4, 0, 0}, {0, 4, 0}, 0);
-  for (int i = 0; i < 8; ++i) {
-    for (int j = 0; j < 8; ++j) {
-      quad({-1 + 0.25f * float(i), -1 + 0.25f * float(j), 0}, {0.25f, 0, 0}, {0, 0.25f, 0},
-           uint32_t((i + j) % 2));
-    }
-  }
-  s.camera.position = {0, 0, 3};
-  s.camera.target = {0, 0, 0};
-  s.camera.verticalFovDegrees = 40.0f;
-  return std::make_shared<const Scene>(std::move(s));
-}
-
 struct GpuHit {
   float t, b1, b2;
   int64_t triangle;  // -1: no hit
