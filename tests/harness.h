@@ -11,7 +11,9 @@
 #include <string>
 #include <vector>
 
+#include "guidegraph/bvh.h"
 #include "guidegraph/device.h"
+#include "guidegraph/gpu_scene.h"
 #include "guidegraph/resource.h"
 #include "guidegraph/shader.h"
 
@@ -23,5 +25,20 @@ namespace guidegraph::test {
 // given threads, waits, and makes the shader's writes visible to the host.
 void dispatchAndWait(Device& device, ComputeProgram& program, uint32_t threadsX,
                      uint32_t threadsY = 1, uint32_t threadsZ = 1);
+
+// What tests/shaders/harness/trace_rays.comp finds for one ray: its closest hit (triangle
+// kNoTriangle on a miss) and, separately, the any-hit (shadow-ray) answer.
+struct TracedRay {
+  static constexpr uint32_t kNoTriangle = 0xffffffffu;
+  float t = 0.0f;
+  glm::vec2 barycentrics{0.0f};
+  uint32_t triangle = kNoTriangle;
+  bool occluded = false;
+};
+
+// Traces each ray (origin, direction, tMax) through `scene` with traceScene and occluded,
+// however the scene's device traces (the BVH walk or ray queries).
+std::vector<TracedRay> traceRays(Device& device, ShaderLibrary& shaders, GpuScene& scene,
+                                 std::span<const Ray> rays);
 
 }  // namespace guidegraph::test

@@ -77,15 +77,14 @@ TEST(Tracing, ChoiceFollowsTheOptionAndTheDevice) {
   expectNoValidationMessages(automatic);
 }
 
-struct GpuHit {
-  float t, b1, b2;
-  int64_t triangle;  // -1: no hit
-  bool occluded;     // the any-hit answer for the same ray
+struct TestRays {
+  std::vector<Ray> rays;
+  std::vector<bool> shadow;  // compared by their any-hit answer, the others by closest hit
 };
 
 // Camera rays over the view and rays in random directions from random points inside the
-// bounds (closest hit), and shadow rays between random points (any hit, finite tMax; w = 1).
-std::vector<glm::vec4> makeRays(const Scene& scene, uint32_t perKind, uint32_t seed) {
+// bounds (closest hit), and shadow rays between random points (any hit, finite tMax).
+TestRays makeRays(const Scene& scene, uint32_t perKind, uint32_t seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> u(0.0f, 1.0f);
   auto inside = [&] {
@@ -99,10 +98,10 @@ std::vector<glm::vec4> makeRays(const Scene& scene, uint32_t perKind, uint32_t s
   glm::vec3 forward = glm::normalize(c.target - c.position);
   glm::vec3 right = glm::normalize(glm::cross(forward, c.up)), up = glm::cross(right, forward);
   float tanHalf = std::tan(glm::radians(c.verticalFovDegrees) * 0.5f);
-  std::vector<glm::vec4> rays;
-  auto add = [&](glm::vec3 origin, glm::vec3 direction, float tMax, bool anyHit) {
-    rays.push_back(glm::vec4(origin, tMax));
-    rays.push_back(glm::vec4(glm::normalize(direction), anyHit ? 1.0f : 0.0f));
+  TestRays out;
+  auto add = [&](glm::vec3 origin, glm::vec3 direction, float tMax, bool shadow) {
+    out.rays.push_back({origin, glm::normalize(direction), 0.0f, tMax});
+    out.shadow.push_back(shadow);
   };
   float inf = std::numeric_limits<float>::infinity();
   for (uint32_t i = 0; i < perKind; ++i) {
@@ -112,33 +111,15 @@ std::vector<glm::vec4> makeRays(const Scene& scene, uint32_t perKind, uint32_t s
     glm::vec3 a = inside(), b = inside();
     add(a, b - a, glm::length(b - a), true);
   }
-  return rays;
+  return out;
 }
 
-// tests/shaders/harness/trace_rays.comp: per ray its closest hit and its any-hit answer.
-std::vector<GpuHit> traceOn(Device& device, std::shared_ptr<const Scene> scene,
-                            const std::vector<glm::vec4>& rays) {
+std::vector<TracedRay> traceOn(Device& device, std::shared_ptr<const Scene> scene,
+                               const std::vector<Ray>& rays) {
   GpuScene gpu(device, scene);
   ShaderLibrary shaders({sourceDir() / "passes", sourceDir() / "tests" / "shaders"},
                         tempDir("tracing-cache") / "spirv");
-  ComputeProgram program(device, shaders, "harness/trace_rays.comp", gpu.defines());
-  uint32_t count = uint32_t(rays.size() / 2);
-  HostBuffer rayBuffer(device, rays.size() * sizeof(glm::vec4)),
-      results(device, uint64_t(count) * 2 * sizeof(glm::uvec4));
-  rayBuffer.write(std::span<const glm::vec4>(rays));
-  gpu.bind(program);
-  program.set("rays", rayBuffer.buffer());
-  program.set("results", results.buffer());
-  program.setConstant("count", count);
-  dispatchAndWait(device, program, count);
-  std::vector<glm::uvec4> raw = results.read<glm::uvec4>(size_t(count) * 2);
-  std::vector<GpuHit> hits(count);
-  for (uint32_t i = 0; i < count; ++i) {
-    const glm::uvec4& h = raw[2 * i];
-    hits[i] = {std::bit_cast<float>(h.x), std::bit_cast<float>(h.y), std::bit_cast<float>(h.z),
-               h.w == 0xffffffffu ? int64_t(-1) : int64_t(h.w), raw[2 * i + 1].x != 0u};
-  }
-  return hits;
+  return traceRays(device, shaders, gpu, rays);
 }
 
 class TracingAgreement : public ::testing::TestWithParam<const char*> {};
@@ -152,29 +133,31 @@ TEST_P(TracingAgreement, RayQueriesFindTheBvhHits) {
   Device bvh(makeDevice("bvh"));
   auto scene =
       std::string(GetParam()) == "masked-screen" ? maskedScreenScene() : providedScene(GetParam());
-  std::vector<glm::vec4> rays = makeRays(*scene, 4000, 7);
-  std::vector<GpuHit> a = traceOn(bvh, scene, rays), b = traceOn(*rayQuery, scene, rays);
+  TestRays rays = makeRays(*scene, 4000, 7);
+  std::vector<TracedRay> a = traceOn(bvh, scene, rays.rays),
+                         b = traceOn(*rayQuery, scene, rays.rays);
   ASSERT_EQ(a.size(), b.size());
   size_t hits = 0, sameTriangle = 0, sameOcclusion = 0, shadowRays = 0, closeT = 0;
   size_t maskedByAlpha = 0;  // closest hits the CPU walk (no alpha test) finds elsewhere
   Bvh cpu = buildBvh(*scene);
   for (size_t i = 0; i < a.size(); ++i) {
-    bool anyHit = rays[2 * i + 1].w != 0.0f;
-    if (anyHit) {
+    if (rays.shadow[i]) {
       ++shadowRays;
       sameOcclusion += a[i].occluded == b[i].occluded;
       continue;
     }
-    if (a[i].triangle < 0 && b[i].triangle < 0) continue;
+    constexpr uint32_t kMiss = TracedRay::kNoTriangle;
+    if (a[i].triangle == kMiss && b[i].triangle == kMiss) continue;
     ++hits;
     if (a[i].triangle == b[i].triangle) {
       ++sameTriangle;
       closeT += std::abs(a[i].t - b[i].t) <= 1e-4f * a[i].t + 1e-5f &&
-                std::abs(a[i].b1 - b[i].b1) + std::abs(a[i].b2 - b[i].b2) <= 1e-3f;
+                std::abs(a[i].barycentrics.x - b[i].barycentrics.x) +
+                        std::abs(a[i].barycentrics.y - b[i].barycentrics.y) <=
+                    1e-3f;
     }
-    Ray ray{glm::vec3(rays[2 * i]), glm::vec3(rays[2 * i + 1])};
-    auto reference = intersectClosest(cpu, ray);
-    if (a[i].triangle >= 0 && (!reference || int64_t(reference->triangleIndex) != a[i].triangle)) {
+    auto reference = intersectClosest(cpu, rays.rays[i]);
+    if (a[i].triangle != kMiss && (!reference || reference->triangleIndex != a[i].triangle)) {
       ++maskedByAlpha;
     }
   }

@@ -38,13 +38,13 @@ class GBuffer : public RenderPass {
   }
 
   void reflect(Reflection& r) const override {
-    raycast_ = raycasts(r.context());
+    bool raycast = raycasts(r.context());
     for (const GBufferChannel& c : kGBufferChannels) {
       r.addOutput(c.name, c.doc)
           .format(c.format)
-          .use(raycast_ ? TextureUse::Storage : TextureUse::ColorAttachment);
+          .use(raycast ? TextureUse::Storage : TextureUse::ColorAttachment);
     }
-    if (!raycast_) {
+    if (!raycast) {
       r.addInternal("depth", "depth buffer").format(Format::D32F).use(TextureUse::DepthAttachment);
     }
   }
@@ -52,6 +52,8 @@ class GBuffer : public RenderPass {
   void compile(CompileContext& ctx) override {
     if (!ctx.scene) throw Error("GBuffer needs a scene (render with --scene)");
     triangles_ = ctx.scene->triangleCount();
+    // The same decision reflect() made, from the same graph.
+    raycast_ = raycasts({&ctx.device, ctx.scene, ctx.width, ctx.height});
     if (raycast_) {
       raycastProgram_ = std::make_unique<ComputeProgram>(
           ctx.device, ctx.shaders, "GBuffer/GBufferRaycast.comp", ctx.defines);
@@ -102,7 +104,7 @@ class GBuffer : public RenderPass {
 
   std::unique_ptr<GraphicsProgram> program_;
   std::unique_ptr<ComputeProgram> raycastProgram_;
-  mutable bool raycast_ = false;  // set by reflect(), which the graph calls before compile()
+  bool raycast_ = false;
   uint32_t triangles_ = 0;
 };
 

@@ -250,6 +250,12 @@ bool Graph::isBuffer(const std::string& passDotPort) const {
          impl_->resources[it->second].desc.kind == ResourceKind::Buffer;
 }
 
+bool Graph::hasTexture(const std::string& passDotPort) const {
+  auto it = impl_->resourceByKey.find(passDotPort);
+  return it != impl_->resourceByKey.end() &&
+         impl_->resources[it->second].desc.kind == ResourceKind::Texture;
+}
+
 Buffer& Graph::buffer(const std::string& passDotPort) {
   auto it = impl_->resourceByKey.find(passDotPort);
   if (it == impl_->resourceByKey.end() ||

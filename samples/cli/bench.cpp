@@ -410,12 +410,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
       Graph automatic(device, registry, *shaders, gbufferGraph("auto"),
                       GraphOptions{.width = 320, .height = 180, .scene = &gpu});
       // Only the rasterizing G-buffer has a depth buffer.
-      bool raycast = false;
-      try {
-        automatic.texture("gbuffer.depth");
-      } catch (const Error&) {
-        raycast = true;
-      }
+      bool raycast = !automatic.hasTexture("gbuffer.depth");
       char row[256];
       std::snprintf(row, sizeof row, "| %s | %zu | 320x180 | %.1f | %.1f | %s |\n", name.c_str(),
                     scene->triangleCount(), ms[0], ms[1], raycast ? "raycast" : "raster");

@@ -17,22 +17,6 @@
 namespace guidegraph::test {
 namespace {
 
-struct TraceRay {
-  glm::vec4 originTMax;
-  glm::vec4 direction;
-};
-
-struct TraceResult {
-  uint32_t t, b1, b2, triangle;
-  uint32_t any, pad[3];
-};
-
-float asFloat(uint32_t bits) {
-  float f;
-  std::memcpy(&f, &bits, 4);
-  return f;
-}
-
 // The smallest barycentric weight of a hit: near 0, the ray grazes the triangle's boundary,
 // where GPU and CPU rounding may legitimately disagree on an open mesh.
 float edgeWeight(const Hit& h) {
@@ -88,53 +72,41 @@ TEST_P(BvhTrace, GpuTraversalMatchesCpuBruteForce) {
   GpuSceneOptions options;
   options.forceBufferAddresses = GetParam();
   GpuScene gpu(device, scene, options);
-  ComputeProgram program(device, *shaders, "harness/trace_rays.comp", gpu.defines());
-  gpu.bind(program);
-  std::vector<TraceRay> input;
-  for (const Ray& r : rays)
-    input.push_back({glm::vec4(r.origin, r.tMax), glm::vec4(r.direction, 0)});
-  HostBuffer in(device, input.size() * sizeof(TraceRay)),
-      out(device, input.size() * sizeof(TraceResult));
-  in.write(std::span<const TraceRay>(input));
-  program.set("rays", in.buffer());
-  program.set("results", out.buffer());
-  program.setConstants(uint32_t(input.size()));
-  dispatchAndWait(device, program, uint32_t(input.size()));
-  std::vector<TraceResult> results = out.read<TraceResult>(input.size());
+  std::vector<TracedRay> results = traceRays(device, *shaders, gpu, rays);
 
   size_t grazingDisagreements = 0, hits = 0;
   for (size_t i = 0; i < rays.size(); ++i) {
     const Ray& ray = rays[i];
-    const TraceResult& r = results[i];
+    const TracedRay& r = results[i];
     std::optional<Hit> brute = bruteForceClosest(*scene, ray);
-    bool gpuHit = r.triangle != 0xffffffffu;
+    bool gpuHit = r.triangle != TracedRay::kNoTriangle;
     bool mustHit = i >= mustHitFrom && i < mustHitEnd;
     if (mustHit) {
       ASSERT_TRUE(brute) << "ray " << i << ": the CPU test let a ray slip through";
       ASSERT_TRUE(gpuHit) << "ray " << i << ": the GPU traversal let a ray slip through";
-      ASSERT_EQ(r.any, 1u) << "ray " << i;
+      ASSERT_TRUE(r.occluded) << "ray " << i;
     }
     hits += gpuHit;
     if (gpuHit != brute.has_value()) {
       // Only a ray grazing an open mesh's boundary may come out differently.
-      Hit h = brute ? *brute : Hit{asFloat(r.t), {asFloat(r.b1), asFloat(r.b2)}, r.triangle};
+      Hit h = brute ? *brute : Hit{r.t, r.barycentrics, r.triangle};
       ASSERT_LT(edgeWeight(h), 1e-4f)
           << "ray " << i << ": GPU " << gpuHit << ", CPU " << brute.has_value();
       ++grazingDisagreements;
       continue;
     }
     bool bruteAny = bruteForceAny(*scene, ray);
-    if ((r.any != 0) != bruteAny) {
+    if (r.occluded != bruteAny) {
       ++grazingDisagreements;
-      EXPECT_LT(grazingDisagreements, 10u) << "ray " << i << ": any hit GPU " << r.any;
+      EXPECT_LT(grazingDisagreements, 10u) << "ray " << i << ": any hit GPU " << r.occluded;
     }
     if (!brute) continue;
-    float t = asFloat(r.t);
+    float t = r.t;
     float tolerance = 1e-5f * std::max(1.0f, brute->t) * glm::length(ray.direction);
     EXPECT_NEAR(t, brute->t, tolerance) << "ray " << i;
     if (r.triangle == brute->triangleIndex) {
-      EXPECT_NEAR(asFloat(r.b1), brute->barycentrics.x, 1e-4f) << "ray " << i;
-      EXPECT_NEAR(asFloat(r.b2), brute->barycentrics.y, 1e-4f) << "ray " << i;
+      EXPECT_NEAR(r.barycentrics.x, brute->barycentrics.x, 1e-4f) << "ray " << i;
+      EXPECT_NEAR(r.barycentrics.y, brute->barycentrics.y, 1e-4f) << "ray " << i;
     }
   }
   EXPECT_GT(hits, rays.size() / 3);

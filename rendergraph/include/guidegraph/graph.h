@@ -142,6 +142,8 @@ class Graph {
   Buffer& buffer(const std::string& passDotPort);
   // True when "pass.port" names a buffer (false for a texture or an unknown name).
   bool isBuffer(const std::string& passDotPort) const;
+  // True when "pass.port" names a texture of the compiled graph (outputs and internals).
+  bool hasTexture(const std::string& passDotPort) const;
   RenderPass& pass(const std::string& name);
   // The camera the next frame renders with.
   const Camera& camera() const;
