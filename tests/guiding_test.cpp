@@ -281,7 +281,7 @@ TEST_F(GuidedGraph, FirstFrameEqualsTheUnguidedFrame) {
 
 // A static camera keeps every pixel's history: after 12 frames k has counted every frame (the
 // stepwise rule of pg.json) or reached kMax (the paper's rule) wherever there is geometry that
-// received light, and pi stays within its bounds.
+// received light, and pi stays within its bounds (pg.json caps it at 0.75).
 TEST_F(GuidedGraph, StaticCameraKeepsAndTrainsHistory) {
   GpuScene scene(device, providedScene("cornell-box"));
   for (bool paperRule : {false, true}) {
@@ -297,7 +297,7 @@ TEST_F(GuidedGraph, StaticCameraKeepsAndTrainsHistory) {
     for (size_t i = 0; i < state.size() / 4; ++i) {
       float pi = state[4 * i + 1], k = state[4 * i + 2];
       EXPECT_GE(pi, 0.02f);
-      EXPECT_LE(pi, 0.95f);
+      EXPECT_LE(pi, paperRule ? 0.95f : 0.75f * 1.001f) << "pg.json's train.maxWeight is 0.75";
       if (pos[4 * i + 3] == 0.0f) continue;
       ++geometry;
       trained += k == (paperRule ? 10.0f : 12.0f);

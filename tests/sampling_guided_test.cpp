@@ -137,7 +137,8 @@ struct EmResult {
 };
 
 // rule: 0 the paper's blend, 1 stepwise EM, 2 stepwise with prior, chi-square fit, pi by the
-// second moment and the outlier clamp (harness/guiding_em.comp).
+// second moment and the outlier clamp, 3 prior and clamp only, 4 rule 2 with the lighting test,
+// 5 rule 2 with pi capped at 0.5 (harness/guiding_em.comp).
 std::vector<EmResult> runEm(Device& device, ShaderLibrary& shaders, uint32_t threads,
                             uint32_t frames, uint32_t mode, uint32_t rule = 0) {
   ComputeProgram program(device, shaders, "harness/guiding_em.comp");
@@ -202,7 +203,7 @@ LobeSummary summarise(const std::vector<EmResult>& results) {
 
 // The stepwise rules under the same hostile data: finite, pi in range, k counting on.
 TEST_F(GuidedMixture, StepwiseEmStaysFiniteAndInRangeOver10000Frames) {
-  for (uint32_t rule : {1u, 2u, 3u, 4u}) {
+  for (uint32_t rule : {1u, 2u, 3u, 4u, 5u}) {
     std::vector<EmResult> results = runEm(device, *shaders, 64, 10000, 0, rule);
     for (size_t i = 0; i < results.size(); ++i) {
       EXPECT_EQ(results[i].flags[0], 0.0f)
@@ -234,6 +235,17 @@ TEST_F(GuidedMixture, SecondMomentWeightFollowsWhatTheLobeCanWin) {
   EXPECT_GT(compact.pi, 0.6);
   LobeSummary broad = summarise(runEm(device, *shaders, 64, 200, 5, 2));
   EXPECT_LT(broad.pi, 0.1);
+}
+
+// maxWeight caps pi where the second moment would take it higher (the compact target above),
+// and every frame stays within the cap (the harness flags a state above it).
+TEST_F(GuidedMixture, MaxWeightCapsPi) {
+  std::vector<EmResult> results = runEm(device, *shaders, 64, 200, 1, 5);
+  for (const EmResult& r : results) {
+    EXPECT_EQ(r.flags[0], 0.0f) << "a state left its range";
+    EXPECT_LE(r.extra[1], 0.5f * 1.001f);
+  }
+  EXPECT_GT(summarise(results).pi, 0.45) << "the cap binds: pi sits at it, not below";
 }
 
 // One 1e6 sample far from the light every 37th frame: capped at 20 mean weights it cannot

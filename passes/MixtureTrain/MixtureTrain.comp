@@ -44,6 +44,7 @@ layout(push_constant) uniform Constants {
   uint varianceWeight;    // stepwise: pi by the second moment
   float outlierClamp;     // stepwise: cap on a training weight, in mean weights (0: off)
   float lightingTest;     // stepwise: lighting-change test threshold (0: off)
+  float maxWeight;        // stepwise: the largest total pi
 } pc;
 
 // The tile plus apron: hit, pdfs, radiance, flags and the position the VPL was generated at.
@@ -176,6 +177,7 @@ void main() {
     training.varianceWeight = pc.varianceWeight != 0u;
     training.outlierClamp = pc.outlierClamp;
     training.lightingTest = pc.lightingTest;
+    training.maxWeight = pc.maxWeight;
     guidingMixtureStep(lobes, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);
   } else {
     // The paper's rule is for one lobe (MixtureTrain.cpp refuses it with more).

@@ -35,6 +35,7 @@ void main() {
   t.varianceWeight = pc.varianceWeight != 0u;
   t.outlierClamp = pc.outlierClamp;
   t.lightingTest = pc.lightingTest;
+  t.maxWeight = pc.maxWeight;
   GuidingState lobes[GUIDING_LOBES];
   lobes[0] = GuidingState(c.moments, c.extra);
   guidingMixtureStep(lobes, x, w, brdfPdfs, sourcePdfs, count, t);

@@ -19,4 +19,5 @@ layout(push_constant) uniform Constants {
   uint varianceWeight;
   float outlierClamp;
   float lightingTest;
+  float maxWeight;
 } pc;

@@ -270,6 +270,10 @@ GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
 //   (capped) weight, so one huge sample cannot throw the lobe, while weights that keep coming
 //   raise the mean and so the cap within a few frames (training only: the estimate is
 //   unbiased whatever the density);
+// - maxWeight: the largest total pi. The BRDF's share 1 - pi bounds what the lobes may cost
+//   where they miss (f^2 / p is at most 1 / (1 - pi) times the BRDF's there), and a batch of
+//   25 rarely holds the rare paths the lobes miss, so its second moment underestimates them
+//   and pi drifts up with training (docs/results/guiding-pi-cap.md);
 // - lightingTest: a lighting-change test (beyond depth and normal rejection): the batch's
 //   target-weighted log-likelihood ratio of the mixture against the BRDF alone,
 //   Λ = Σ w log(p_mix / p_brdf) / Σ w, is near log(1 - π) < 0 when the light no longer comes
@@ -284,6 +288,7 @@ struct GuidingTraining {
   bool varianceWeight;
   float outlierClamp;  // 0: off
   float lightingTest;  // 0: off; else the fraction of log(1 - pi) that fails the batch
+  float maxWeight;     // the largest total pi (at most GUIDING_MAX_WEIGHT)
 };
 
 const float GUIDING_LIGHTING_MIN_SAMPLES = 3.0;  // effective sample size the test needs
@@ -431,6 +436,7 @@ void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_
     scale = max(scale, w[i]);
   }
   if (!(measured > 0.0)) return;
+  float piMax = clamp(t.maxWeight, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
   float eta = untrained ? 1.0 : pow(k + 1.0, -t.stepExponent);
   float nextK = untrained ? 0.0 : min(k + 1.0, GUIDING_MAX_EPOCHS);
   if (!untrained && t.lightingTest > 0.0 && scale > 0.0 &&
@@ -476,9 +482,9 @@ void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_
     pis[j] = max(lobes[j].extra.y, 0.0);
     piTotal += pis[j];
   }
-  if (piTotal > GUIDING_MAX_WEIGHT) {
-    for (uint j = 0u; j < GUIDING_LOBES; ++j) pis[j] *= GUIDING_MAX_WEIGHT / piTotal;
-    piTotal = GUIDING_MAX_WEIGHT;
+  if (piTotal > piMax) {
+    for (uint j = 0u; j < GUIDING_LOBES; ++j) pis[j] *= piMax / piTotal;
+    piTotal = piMax;
   }
   // E-step and the batch's statistics per lobe (in batch units).
   vec4 moments[GUIDING_LOBES];
@@ -561,15 +567,15 @@ void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_
     float target = piTotal;
     vec2 slope = guidingSecondMomentSlope(piTotal, g, b, ws, sourcePdfs, count);
     if (slope.y > 0.0) target = piTotal - clamp(slope.x / slope.y, -0.25, 0.25);
-    target = clamp(target, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
+    target = clamp(target, GUIDING_MIN_WEIGHT, piMax);
     target = (target + t.priorStrength * GUIDING_INITIAL_WEIGHT) / (1.0 + t.priorStrength);
     float chosen = mix(piTotal, target, eta);
     for (uint j = 0u; j < GUIDING_LOBES; ++j)
       newPis[j] = newPiTotal > 0.0 ? newPis[j] * chosen / newPiTotal : chosen / float(GUIDING_LOBES);
     newPiTotal = chosen;
   }
-  // pi in total within [GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT], as for one lobe.
-  float bounded = clamp(newPiTotal, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
+  // pi in total within [GUIDING_MIN_WEIGHT, piMax], as for one lobe.
+  float bounded = clamp(newPiTotal, GUIDING_MIN_WEIGHT, piMax);
   bool finite = true;
   for (uint j = 0u; j < GUIDING_LOBES; ++j) {
     float pi = newPiTotal > 0.0 ? newPis[j] * bounded / newPiTotal : bounded / float(GUIDING_LOBES);

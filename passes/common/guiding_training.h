@@ -14,6 +14,7 @@ struct StepwiseDefaults {
   bool varianceWeight = false;
   double outlierClamp = 0.0;
   double lightingTest = 0.0;
+  double maxWeight = 0.95;
 };
 
 // `docPrefix` starts each description (e.g. "stepwise: " where the rule is a choice).
@@ -34,6 +35,8 @@ inline void addStepwiseTrainingParams(ParamSchema& s, const std::string& docPref
              docPrefix +
                  "restart the lobes when the batch's weighted log-likelihood ratio against the "
                  "BRDF falls below this fraction of log(1 - pi): the light moved (0: off)");
+  s.addFloat("maxWeight", d.maxWeight, 0.05, 0.95,
+             docPrefix + "the largest total mixing weight pi of the lobes (the BRDF keeps 1 - pi)");
 }
 
 }  // namespace guidegraph

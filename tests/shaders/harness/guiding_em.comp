@@ -8,7 +8,8 @@
 // frame 100 (a moved light).
 // Rule (pc.rule): 0 the paper's guidingEmStep; 1 stepwise EM; 2 stepwise with the MAP prior,
 // the chi-square fit, pi by the second moment and the outlier clamp; 3 stepwise with the prior
-// and the outlier clamp only; 4 rule 2 with the lighting-change test.
+// and the outlier clamp only; 4 rule 2 with the lighting-change test; 5 rule 2 with pi capped
+// at 0.5 (maxWeight).
 #include "common/guiding.glsl"
 #include "common/random.glsl"
 
@@ -18,17 +19,16 @@ layout(std430, binding = 0) writeonly buffer Results { Result r[]; } results;
 layout(push_constant) uniform Constants { uint threads; uint frames; uint mode; uint rule; } pc;
 
 GuidingTraining trainingOf(uint rule) {
+  bool full = rule == 2u || rule == 4u || rule == 5u;  // pg.json's options
   GuidingTraining t;
   t.stepExponent = 0.7;
   t.priorStrength = rule >= 2u ? 0.1 : 0.0;
   t.priorVariance = 0.01;
-  t.fitVariance = rule == 2u;
-  t.varianceWeight = rule == 2u;
+  t.fitVariance = full;
+  t.varianceWeight = full;
   t.outlierClamp = rule >= 2u ? 20.0 : 0.0;
-  t.fitVariance = t.fitVariance || rule == 4u;
-  t.varianceWeight = t.varianceWeight || rule == 4u;
-  t.priorStrength = rule == 3u || rule == 2u || rule == 4u ? 0.1 : 0.0;
   t.lightingTest = rule == 4u ? 0.5 : 0.0;
+  t.maxWeight = rule == 5u ? 0.5 : GUIDING_MAX_WEIGHT;
   return t;
 }
 
@@ -106,8 +106,9 @@ void main() {
     else state = guidingStepwiseStep(state, x, w, p, q, n, trainingOf(pc.rule));
     GuidingLobe lobe = lobeOf(state);
     float kLimit = pc.rule == 0u ? 10.0 : GUIDING_MAX_EPOCHS;
+    float maxWeight = pc.rule == 0u ? GUIDING_MAX_WEIGHT : trainingOf(pc.rule).maxWeight;
     bool ok = guidingStateFinite(state) && state.extra.y >= GUIDING_MIN_WEIGHT * 0.999 &&
-              state.extra.y <= GUIDING_MAX_WEIGHT * 1.001 && state.extra.z >= 0.0 &&
+              state.extra.y <= maxWeight * 1.001 && state.extra.z >= 0.0 &&
               state.extra.z <= kLimit && state.extra.w >= 0.0 &&
               isFiniteFloat(gaussianSquarePdf(lobe, lobe.mean));
     if (!ok) bad = 1.0;
