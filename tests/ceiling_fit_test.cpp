@@ -414,7 +414,7 @@ TEST(CeilingBench, RunsOnATinyCornellBox) {
   common.validate = true;
   common.device = "lavapipe";
   ASSERT_EQ(cli::benchCeiling(common, (dir / "tiny.json").string(), (dir / "out").string()), 0);
-  std::ifstream md(dir / "out" / "ceiling.md");
+  std::ifstream md(dir / "out" / "tiny.md");
   std::stringstream text;
   text << md.rdbuf();
   for (const char* row :
@@ -424,7 +424,7 @@ TEST(CeilingBench, RunsOnATinyCornellBox) {
   // Undefined values print as a dash, never as nan or inf.
   std::regex notANumber("\\b(nan|inf)\\b", std::regex::icase);
   EXPECT_FALSE(std::regex_search(text.str(), notANumber)) << text.str();
-  std::ifstream csv(dir / "out" / "ceiling.csv");
+  std::ifstream csv(dir / "out" / "tiny.csv");
   std::string line;
   int rows = 0;
   while (std::getline(csv, line)) {

@@ -16,6 +16,7 @@
 #include "commands.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
+#include "guidegraph/image_io.h"
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/graph.h"
 #include "guidegraph/registry.h"
@@ -262,7 +263,7 @@ std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
     md << line;
   }
   std::string csvFile = out.string() + "-peer.csv";
-  std::ofstream(csvFile) << csv.str();
+  writeFileAtomically(csvFile, csv.str());
   std::string python = venvPython();
   std::string command = shellQuoted(python) + " " + shellQuoted(scriptPath("plot_performance.py")) +
                         " " + shellQuoted(csvFile) + " " + shellQuoted(out.string() + ".png") +
@@ -532,12 +533,12 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
           "time ratio.\n\n"
        << guiding.str();
   }
-  if (options.guiding) std::ofstream(out.string() + "-guiding.csv") << guidingCsv.str();
+  if (options.guiding) writeFileAtomically(out.string() + "-guiding.csv", guidingCsv.str());
   std::string report = md.str();
   if (size_t at = report.find("@LOAD_AT_END@"); at != std::string::npos)
     report.replace(at, 13, loadAverage());
-  std::ofstream(out.string() + ".md") << report;
-  std::ofstream(out.string() + ".csv") << csv.str();
+  writeFileAtomically(out.string() + ".md", report);
+  writeFileAtomically(out.string() + ".csv", csv.str());
 
   std::fputs(report.c_str(), stdout);
   return reportValidation(device);

@@ -20,6 +20,7 @@
 #include "common/all_passes.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
+#include "guidegraph/image_io.h"
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/graph.h"
 #include "guidegraph/registry.h"
@@ -549,12 +550,13 @@ int benchCeiling(const CommonOptions& common, const std::string& specFile,
         "training is the gap; a ceiling near 1 with higher lobe2/lobe4/hist ratios means the "
         "model is.\n";
 
-  std::ofstream(out / "ceiling.md") << md.str();
-  std::ofstream(out / "ceiling.csv") << csv.str();
+  const std::filesystem::path mdFile = out / (spec.name + ".md");
+  const std::filesystem::path csvFile = out / (spec.name + ".csv");
+  writeFileAtomically(mdFile, md.str());
+  writeFileAtomically(csvFile, csv.str());
   std::fputs(summary.str().c_str(), stdout);
-  std::fprintf(stdout, "bench-ceiling: wrote %s and %s in %.0f s\n",
-               (out / "ceiling.md").string().c_str(), (out / "ceiling.csv").string().c_str(),
-               seconds(started));
+  std::fprintf(stdout, "bench-ceiling: wrote %s and %s in %.0f s\n", mdFile.string().c_str(),
+               csvFile.string().c_str(), seconds(started));
   return reportValidation(device);
 }
 

@@ -18,6 +18,7 @@
 #include "common/all_passes.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
+#include "guidegraph/image_io.h"
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/graph.h"
 #include "guidegraph/registry.h"
@@ -314,7 +315,7 @@ int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
     for (const std::string& s : skipped) md << "- " << s << "\n";
   }
 
-  std::ofstream csv(out / "flicker.csv");
+  std::ostringstream csv;
   csv << "scene,graph,frame,temporal_ldr,temporal_linear,relmse,flip,baseline_temporal_ldr,"
          "baseline_relmse,baseline_flip,svgf_ms,frame_ms\n";
   for (const Row& r : rows) {
@@ -324,14 +325,14 @@ int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
         << number(r.baseRelMse, "%.6g") << "," << number(r.baseFlip, "%.6g") << ","
         << number(r.svgfMs, "%.6g") << "," << number(r.frameMs, "%.6g") << "\n";
   }
-  csv.close();
-  std::ofstream stageCsv(out / "flicker-stages.csv");
+  writeFileAtomically(out / "flicker.csv", csv.str());
+  std::ostringstream stageCsv;
   stageCsv << "scene,graph,stage,ms\n";
   for (const auto& [key, medians] : stageMedians) {
     for (const auto& [stage, ms] : medians)
       stageCsv << key.first << "," << key.second << "," << stage << "," << ms << "\n";
   }
-  stageCsv.close();
+  writeFileAtomically(out / "flicker-stages.csv", stageCsv.str());
 
   std::filesystem::path python = venvPython();
   std::filesystem::path script = scriptPath("plot_flicker.py");
@@ -349,7 +350,7 @@ int benchFlicker(const CommonOptions& common, const FlickerOptions& options) {
      << " --scenes " << options.scenes << " --size " << options.size << " --frames "
      << options.frames << " --reference-spp " << options.referenceSpp << " --out " << options.out
      << "\n```\n";
-  std::ofstream(out / "flicker.md") << md.str();
+  writeFileAtomically(out / "flicker.md", md.str());
   std::fputs(md.str().c_str(), stdout);
   return reportValidation(device);
 }

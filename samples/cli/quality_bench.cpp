@@ -634,14 +634,14 @@ void writePanels(std::ostream& md, const Spec& spec, const std::string& sceneNam
 // Every measurement as CSV, and the plots drawn from it when the Python environment exists.
 void writeCsvAndPlots(std::ostream& md, const Spec& spec, const std::vector<Row>& rows,
                       const std::filesystem::path& out) {
-  std::ofstream csv(out / (spec.name + ".csv"));
+  std::ostringstream csv;
   csv << "kind,scene,config,camera,frame,spp,time_ms,frame_ms,flip,hdrflip,relmse,mse\n";
   for (const Row& r : rows) {
     csv << r.kind << "," << r.scene << "," << r.config << "," << r.camera << "," << r.frame << ","
         << r.spp << "," << r.timeMs << "," << r.frameMs << "," << r.e.flip << "," << r.e.hdrFlip
         << "," << r.e.relMse << "," << r.e.mse << "\n";
   }
-  csv.close();
+  writeFileAtomically(out / (spec.name + ".csv"), csv.str());
   std::filesystem::path python = venvPython();
   std::filesystem::path script = scriptPath("plot_bench.py");
   std::string prefix = (out / spec.name).string();
@@ -711,7 +711,7 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
   if (spec.lightChange) benchLightChange(spec, device, registry, *shaders, references, rows, md);
 
   writeCsvAndPlots(md, spec, rows, out);
-  std::ofstream(out / (spec.name + ".md")) << md.str();
+  writeFileAtomically(out / (spec.name + ".md"), md.str());
   std::fputs(md.str().c_str(), stdout);
   return reportValidation(device);
 }
