@@ -138,7 +138,7 @@ struct EmResult {
 
 // rule: 0 the paper's blend, 1 stepwise EM, 2 stepwise with prior, chi-square fit, pi by the
 // second moment and the outlier clamp, 3 prior and clamp only, 4 rule 2 with the lighting test,
-// 5 rule 2 with pi capped at 0.5 (harness/guiding_em.comp).
+// 5 rule 2 with pi capped at 0.5, 6 rule 2 with k stopping at 8 (harness/guiding_em.comp).
 std::vector<EmResult> runEm(Device& device, ShaderLibrary& shaders, uint32_t threads,
                             uint32_t frames, uint32_t mode, uint32_t rule = 0) {
   ComputeProgram program(device, shaders, "harness/guiding_em.comp");
@@ -277,6 +277,24 @@ TEST_F(GuidedMixture, StepwiseLightingTestFollowsAMovedTarget) {
   EXPECT_NEAR(stays.meanX, 0.3, 0.01);
   EXPECT_NEAR(stays.meanY, 0.6, 0.01);
   EXPECT_NEAR(stays.varX, 0.01, 0.002);
+}
+
+// maxEpochs (rule 6: k stops at 8) keeps the step at 9^-0.7 = 0.21: 12 frames after the target
+// jumped (from x = 0.3 to 0.7) the lobe has moved most of the way, where rule 2 (k about 100,
+// step 0.04) has hardly moved (it moves through the posterior's floor only); on a target that
+// stays, the fit is still found. k never passes the limit (the harness flags it), also under
+// the 10,000 frames of hostile data.
+TEST_F(GuidedMixture, MaxEpochsKeepsTheStepAndFollowsAMovedTarget) {
+  std::vector<EmResult> moved = runEm(device, *shaders, 64, 112, 6, 6);
+  for (const EmResult& r : moved) EXPECT_EQ(r.extra[2], 8.0f);
+  LobeSummary limited = summarise(moved);
+  LobeSummary unlimited = summarise(runEm(device, *shaders, 64, 112, 6, 2));
+  EXPECT_GT(limited.meanX, 0.55);
+  EXPECT_LT(unlimited.meanX, 0.4);
+  LobeSummary stays = summarise(runEm(device, *shaders, 64, 200, 1, 6));
+  EXPECT_NEAR(stays.meanX, 0.3, 0.015);
+  EXPECT_NEAR(stays.meanY, 0.6, 0.015);
+  for (const EmResult& r : runEm(device, *shaders, 64, 10000, 0, 6)) EXPECT_EQ(r.flags[0], 0.0f);
 }
 
 // All-zero batches after training: the lobe keeps its shape, the mean weight decays to 0.

@@ -4,7 +4,10 @@
 // N - 1 others from its 5x5 window, N = (1 - min(k / kMax, 1)) * 15 + 5. A neighbour's VPL is
 // re-targeted: the direction from this pixel's x to its hit y, weighted by this pixel's target
 // luminance(Li fr cos) over the density with which that direction was generated, converted to
-// solid angle at x. Only BRDF-sampled VPLs train (unless the ablation says otherwise).
+// solid angle at x. Only BRDF-sampled VPLs train (unless the ablation says otherwise). Every
+// neighbour trains, whatever surface it shows: keeping only those on x's surface (bench-
+// ceiling's pooling rule) measured worse, fewer samples costing more than mismatched ones
+// (docs/guiding.md).
 #include "common/brdf.glsl"
 #include "common/color.glsl"
 #include "common/frame.glsl"
@@ -45,6 +48,7 @@ layout(push_constant) uniform Constants {
   float outlierClamp;     // stepwise: cap on a training weight, in mean weights (0: off)
   float lightingTest;     // stepwise: lighting-change test threshold (0: off)
   float maxWeight;        // stepwise: the largest total pi
+  float maxEpochs;        // stepwise: k stops counting here (0: no limit)
 } pc;
 
 // The tile plus apron: hit, pdfs, radiance, flags and the position the VPL was generated at.
@@ -178,6 +182,7 @@ void main() {
     training.outlierClamp = pc.outlierClamp;
     training.lightingTest = pc.lightingTest;
     training.maxWeight = pc.maxWeight;
+    training.maxEpochs = pc.maxEpochs;
     guidingMixtureStep(lobes, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);
   } else {
     // The paper's rule is for one lobe (MixtureTrain.cpp refuses it with more).

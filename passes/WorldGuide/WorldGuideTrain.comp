@@ -36,6 +36,7 @@ void main() {
   t.outlierClamp = pc.outlierClamp;
   t.lightingTest = pc.lightingTest;
   t.maxWeight = pc.maxWeight;
+  t.maxEpochs = pc.maxEpochs;
   GuidingState lobes[GUIDING_LOBES];
   lobes[0] = GuidingState(c.moments, c.extra);
   guidingMixtureStep(lobes, x, w, brdfPdfs, sourcePdfs, count, t);

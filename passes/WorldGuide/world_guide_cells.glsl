@@ -20,4 +20,5 @@ layout(push_constant) uniform Constants {
   float outlierClamp;
   float lightingTest;
   float maxWeight;
+  float maxEpochs;
 } pc;

@@ -274,6 +274,9 @@ GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
 //   where they miss (f^2 / p is at most 1 / (1 - pi) times the BRDF's there), and a batch of
 //   25 rarely holds the rare paths the lobes miss, so its second moment underestimates them
 //   and pi drifts up with training (docs/results/guiding-pi-cap.md);
+// - maxEpochs: a floor on the step, eta >= (maxEpochs + 1)^-exponent, so a history that keeps
+//   getting samples forgets at a fixed rate and follows lighting that changes (constant-step
+//   stochastic approximation), at the cost of more noise in a static fit;
 // - lightingTest: a lighting-change test (beyond depth and normal rejection): the batch's
 //   target-weighted log-likelihood ratio of the mixture against the BRDF alone,
 //   Λ = Σ w log(p_mix / p_brdf) / Σ w, is near log(1 - π) < 0 when the light no longer comes
@@ -289,6 +292,8 @@ struct GuidingTraining {
   float outlierClamp;  // 0: off
   float lightingTest;  // 0: off; else the fraction of log(1 - pi) that fails the batch
   float maxWeight;     // the largest total pi (at most GUIDING_MAX_WEIGHT)
+  float maxEpochs;     // k stops counting here, so eta stays at least (maxEpochs + 1)^-exponent
+                       // (0: at GUIDING_MAX_EPOCHS)
 };
 
 const float GUIDING_LIGHTING_MIN_SAMPLES = 3.0;  // effective sample size the test needs
@@ -437,8 +442,11 @@ void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_
   }
   if (!(measured > 0.0)) return;
   float piMax = clamp(t.maxWeight, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
+  float kLimit =
+      t.maxEpochs > 0.0 ? clamp(t.maxEpochs, 1.0, GUIDING_MAX_EPOCHS) : GUIDING_MAX_EPOCHS;
+  k = min(k, kLimit);  // a history trained under a higher limit steps as this one says
   float eta = untrained ? 1.0 : pow(k + 1.0, -t.stepExponent);
-  float nextK = untrained ? 0.0 : min(k + 1.0, GUIDING_MAX_EPOCHS);
+  float nextK = untrained ? 0.0 : min(k + 1.0, kLimit);
   if (!untrained && t.lightingTest > 0.0 && scale > 0.0 &&
       guidingLightingChanged(lobes, x, w, brdfPdfs, count, t.lightingTest)) {
     untrained = true;  // restart: this batch seeds the lobes, as for a new history

@@ -15,6 +15,7 @@ struct StepwiseDefaults {
   double outlierClamp = 0.0;
   double lightingTest = 0.0;
   double maxWeight = 0.95;
+  double maxEpochs = 0.0;
 };
 
 // `docPrefix` starts each description (e.g. "stepwise: " where the rule is a choice).
@@ -37,6 +38,10 @@ inline void addStepwiseTrainingParams(ParamSchema& s, const std::string& docPref
                  "BRDF falls below this fraction of log(1 - pi): the light moved (0: off)");
   s.addFloat("maxWeight", d.maxWeight, 0.05, 0.95,
              docPrefix + "the largest total mixing weight pi of the lobes (the BRDF keeps 1 - pi)");
+  s.addFloat("maxEpochs", d.maxEpochs, 0.0, 65536.0,
+             docPrefix +
+                 "k stops counting here, so the step stays at least (maxEpochs + 1)^-"
+                 "stepExponent and the fit follows changing light (0: no limit)");
 }
 
 }  // namespace guidegraph

@@ -37,6 +37,7 @@ struct LightChange {
   std::string scene, to;
   uint32_t frames = 24;         // scored after the switch
   uint32_t settledFrames = 16;  // of a run trained under `to`'s light: the level to recover to
+  uint32_t runs = 1;            // repetitions with other seeds, averaged frame by frame
 };
 
 struct Spec {
@@ -176,8 +177,11 @@ Spec loadSpec(const std::filesystem::path& file) {
     l.to = field<std::string>(c, f + ": lightChange", "to", "");
     l.frames = field<uint32_t>(c, f + ": lightChange", "frames", l.frames);
     l.settledFrames = field<uint32_t>(c, f + ": lightChange", "settledFrames", l.settledFrames);
-    if (l.frames < 4 || l.settledFrames < 1)
-      throw Error(f + ": lightChange: frames must be at least 4 and settledFrames at least 1");
+    l.runs = field<uint32_t>(c, f + ": lightChange", "runs", l.runs);
+    if (l.frames < 4 || l.settledFrames < 1 || l.runs < 1 || l.runs > 64)
+      throw Error(f +
+                  ": lightChange: frames must be at least 4, settledFrames at least 1 and "
+                  "runs within 1..64");
     s.lightChange = l;
   }
   for (const std::string& name : s.costConfigs) {
@@ -208,6 +212,7 @@ GraphDesc benchGraph(const Config& config, PassRegistry& registry,
   desc.addPass("benchReferenceDisplay", "ToneMap");
   desc.addEdge("benchReference.color", "benchReferenceDisplay.input");
   desc.markOutput("benchReferenceDisplay.output");
+  desc.markOutput(config.output);  // read back to count lit pixels
   return desc;
 }
 
@@ -271,6 +276,18 @@ Image sideBySide(const std::vector<std::vector<float>>& images, uint32_t w, uint
   return out;
 }
 
+// Each metric's mean over `runs` (the same frame of repeated runs).
+ErrorMetrics meanMetrics(const std::vector<ErrorMetrics>& runs) {
+  ErrorMetrics e{};
+  for (const ErrorMetrics& r : runs) {
+    e.flip += r.flip / double(runs.size());
+    e.hdrFlip += r.hdrFlip / double(runs.size());
+    e.relMse += r.relMse / double(runs.size());
+    e.mse += r.mse / double(runs.size());
+  }
+  return e;
+}
+
 // The typical frame: the median of each metric over frames.
 ErrorMetrics medianMetrics(const std::vector<ErrorMetrics>& frames) {
   auto medianOf = [&](double ErrorMetrics::*m) {
@@ -331,36 +348,49 @@ void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
      << " frames is scored against " << lc.to << "'s reference. *Settled* is the median of "
      << lc.settledFrames << " frames of a run trained under the new sun from the start; "
      << "*recovered after* is the first frame from which four frames' mean relMSE is within "
-        "10% of it.\n\n| config | settled relMSE | relMSE after 1 | 2 | 4 | 8 | 16 | recovered "
+        "10% of it. Every figure is the mean of "
+     << lc.runs
+     << " run(s) with different seeds, frame by frame (one 1-spp frame's relMSE is "
+        "heavy-tailed: a single run's curve crosses the 10% band by chance).\n\n| config | settled "
+        "relMSE | relMSE after 1 | 2 | 4 | 8 | 16 | recovered "
         "after (frames) | settled FLIP | FLIP after 1 "
         "|\n|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Config& config : spec.configs) {
-    // The level to recover to: trained under the new light from the start.
-    gpu.setSun(*after.sun);
-    ErrorMetrics settled;
-    {
-      Graph graph(device, registry, shaders, benchGraph(config, registry, reference), options);
+    std::vector<ErrorMetrics> settledRuns;
+    std::vector<std::vector<ErrorMetrics>> framesRuns(lc.frames);  // [frame][run]
+    for (uint32_t run = 0; run < lc.runs; ++run) {
+      GraphOptions runOptions = options;
+      runOptions.seed = run;
+      // The level to recover to: trained under the new light from the start.
+      gpu.setSun(*after.sun);
+      {
+        Graph graph(device, registry, shaders, benchGraph(config, registry, reference), runOptions);
+        for (uint32_t f = 0; f < spec.warmup + spec.trainFrames; ++f) graph.execute();
+        std::vector<ErrorMetrics> frames;
+        for (uint32_t f = 0; f < lc.settledFrames; ++f) {
+          graph.execute();
+          frames.push_back(
+              parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
+        }
+        settledRuns.push_back(medianMetrics(frames));
+      }
+      gpu.setSun(*before->sun);
+      Graph graph(device, registry, shaders, benchGraph(config, registry, reference), runOptions);
       for (uint32_t f = 0; f < spec.warmup + spec.trainFrames; ++f) graph.execute();
-      std::vector<ErrorMetrics> frames;
-      for (uint32_t f = 0; f < lc.settledFrames; ++f) {
+      gpu.setSun(*after.sun);
+      for (uint32_t f = 0; f < lc.frames; ++f) {
         graph.execute();
-        frames.push_back(
+        framesRuns[f].push_back(
             parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
       }
-      settled = medianMetrics(frames);
+      gpu.setSun(*before->sun);
     }
-    gpu.setSun(*before->sun);
-    Graph graph(device, registry, shaders, benchGraph(config, registry, reference), options);
-    for (uint32_t f = 0; f < spec.warmup + spec.trainFrames; ++f) graph.execute();
-    gpu.setSun(*after.sun);
+    ErrorMetrics settled = meanMetrics(settledRuns);
     std::vector<ErrorMetrics> frames;
     for (uint32_t f = 0; f < lc.frames; ++f) {
-      graph.execute();
-      frames.push_back(
-          parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
+      frames.push_back(meanMetrics(framesRuns[f]));
       rows.push_back({"light-change", lc.to, config.name, "static", f, 1, 0, 0, frames.back()});
     }
-    gpu.setSun(*before->sun);
     auto at = [&](uint32_t n) { return n <= frames.size() ? frames[n - 1].relMse : NAN; };
     char line[512];
     std::snprintf(line, sizeof line,
@@ -379,6 +409,7 @@ struct Summary {
   double frameMs;
   std::map<std::string, double> passMs;
   ErrorMetrics oneSpp;
+  double litPixels = 0;  // median share of the reference's non-black pixels a 1-spp frame lights
   std::vector<ErrorMetrics> meanAfter;  // [k-1]: mean of k frames
   ErrorMetrics moving;                  // medians over the moving camera's frames
 };
@@ -438,6 +469,18 @@ SceneReferences ensureSceneReferences(const SceneRun& run, const std::filesystem
   return refs;
 }
 
+// The share of `reference`'s non-black pixels that are non-black in `frame` (rgba images): at
+// 1 spp, where most paths find no light, the pixels the estimator reached at all.
+double litPixelShare(const std::vector<float>& reference, const std::vector<float>& frame) {
+  size_t lit = 0, shown = 0;
+  for (size_t i = 0; i + 3 < std::min(reference.size(), frame.size()); i += 4) {
+    if (!(reference[i] > 0.0f || reference[i + 1] > 0.0f || reference[i + 2] > 0.0f)) continue;
+    ++shown;
+    lit += frame[i] > 0.0f || frame[i + 1] > 0.0f || frame[i + 2] > 0.0f;
+  }
+  return shown > 0 ? double(lit) / double(shown) : 0.0;
+}
+
 // The static camera: warm-up, training, then `frames` scored frames; adds the frame and
 // accumulated rows and this configuration's panels.
 Summary runStaticCamera(const SceneRun& run, const Config& config,
@@ -451,12 +494,17 @@ Summary runStaticCamera(const SceneRun& run, const Config& config,
   for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
   graph.reset();
   for (uint32_t f = 0; f < spec.trainFrames; ++f) graph.execute();
-  Summary summary{config.name, 0, {}, {}, {}, {}};
+  Summary summary{.config = config.name};
   std::vector<double> frameMs;
   std::map<std::string, std::vector<double>> passMs;
   std::vector<ErrorMetrics> frameErrors;
+  std::vector<double> litShares;
+  const std::vector<float> referenceDisplay =
+      readTexture(device, graph.texture("benchReferenceDisplay.output"));
   for (uint32_t f = 0; f < spec.frames; ++f) {
     graph.execute();
+    litShares.push_back(
+        litPixelShare(referenceDisplay, readTexture(device, graph.texture(config.output))));
     double ms = 0;
     for (const PassTiming& t : graph.lastTimings()) {
       if (isBenchPass(t.pass)) continue;
@@ -473,12 +521,12 @@ Summary runStaticCamera(const SceneRun& run, const Config& config,
   summary.frameMs = median(frameMs);
   for (auto& [p, v] : passMs) summary.passMs[p] = median(v);
   summary.oneSpp = medianMetrics(frameErrors);
+  summary.litPixels = median(litShares);
   for (uint32_t k = 1; k <= spec.frames; ++k) {
     rows.push_back({"accumulated", sceneName, config.name, "static", k - 1, k, k * summary.frameMs,
                     summary.frameMs, summary.meanAfter[k - 1]});
   }
-  if (panels.images.empty())
-    panels.images.push_back(readTexture(device, graph.texture("benchReferenceDisplay.output")));
+  if (panels.images.empty()) panels.images.push_back(referenceDisplay);
   panels.images.push_back(readTexture(device, graph.texture("benchFrameDisplay.output")));
   panels.images.push_back(readTexture(device, graph.texture("benchFrameError.errorMap")));
   panels.names.push_back(config.name + " (1 spp)");
@@ -523,9 +571,10 @@ void writeSceneTable(std::ostream& md, const SceneRun& run, const std::vector<Su
   const Summary& first = summaries.front();
   md << "\n## " << sceneName << "\n\n| config | frame ms | passes (ms) | FLIP 1 spp | "
      << "HDR-FLIP 1 spp | relMSE 1 spp | FLIP " << first.config << "/this | relMSE " << first.config
-     << "/this | spp at equal time | FLIP equal time | relMSE equal time |"
+     << "/this | lit pixels 1 spp | spp at equal time | FLIP equal time | relMSE equal time |"
      << (moving ? " FLIP moving | relMSE moving | FLIP moving " + first.config + "/this |" : "")
-     << "\n|---|---|---|---|---|---|---|---|---|---|---|" << (moving ? "---|---|---|" : "") << "\n";
+     << "\n|---|---|---|---|---|---|---|---|---|---|---|---|" << (moving ? "---|---|---|" : "")
+     << "\n";
   char line[512];
   for (const Summary& s : summaries) {
     uint32_t k =
@@ -538,10 +587,10 @@ void writeSceneTable(std::ostream& md, const SceneRun& run, const std::vector<Su
     }
     const ErrorMetrics& eq = s.meanAfter[k - 1];
     std::snprintf(line, sizeof line,
-                  "| %s | %.2f | %s | %.4f | %.4f | %.4g | %.2f | %.2f | %u | %.4f | %.4g |",
+                  "| %s | %.2f | %s | %.4f | %.4f | %.4g | %.2f | %.2f | %.3f | %u | %.4f | %.4g |",
                   s.config.c_str(), s.frameMs, passes.c_str(), s.oneSpp.flip, s.oneSpp.hdrFlip,
                   s.oneSpp.relMse, first.oneSpp.flip / s.oneSpp.flip,
-                  first.oneSpp.relMse / s.oneSpp.relMse, k, eq.flip, eq.relMse);
+                  first.oneSpp.relMse / s.oneSpp.relMse, s.litPixels, k, eq.flip, eq.relMse);
     md << line;
     if (moving) {
       std::snprintf(line, sizeof line, " %.4f | %.4g | %.2f |", s.moving.flip, s.moving.relMse,

@@ -9,7 +9,7 @@
 // Rule (pc.rule): 0 the paper's guidingEmStep; 1 stepwise EM; 2 stepwise with the MAP prior,
 // the chi-square fit, pi by the second moment and the outlier clamp; 3 stepwise with the prior
 // and the outlier clamp only; 4 rule 2 with the lighting-change test; 5 rule 2 with pi capped
-// at 0.5 (maxWeight).
+// at 0.5 (maxWeight); 6 rule 2 with k stopping at 8 (maxEpochs).
 #include "common/guiding.glsl"
 #include "common/random.glsl"
 
@@ -19,7 +19,7 @@ layout(std430, binding = 0) writeonly buffer Results { Result r[]; } results;
 layout(push_constant) uniform Constants { uint threads; uint frames; uint mode; uint rule; } pc;
 
 GuidingTraining trainingOf(uint rule) {
-  bool full = rule == 2u || rule == 4u || rule == 5u;  // pg.json's options
+  bool full = rule == 2u || rule >= 4u;  // pg.json's options
   GuidingTraining t;
   t.stepExponent = 0.7;
   t.priorStrength = rule >= 2u ? 0.1 : 0.0;
@@ -29,6 +29,7 @@ GuidingTraining trainingOf(uint rule) {
   t.outlierClamp = rule >= 2u ? 20.0 : 0.0;
   t.lightingTest = rule == 4u ? 0.5 : 0.0;
   t.maxWeight = rule == 5u ? 0.5 : GUIDING_MAX_WEIGHT;
+  t.maxEpochs = rule == 6u ? 8.0 : 0.0;
   return t;
 }
 
@@ -105,7 +106,7 @@ void main() {
     if (pc.rule == 0u) state = guidingEmStep(state, x, w, p, n, 10.0, 1u);
     else state = guidingStepwiseStep(state, x, w, p, q, n, trainingOf(pc.rule));
     GuidingLobe lobe = lobeOf(state);
-    float kLimit = pc.rule == 0u ? 10.0 : GUIDING_MAX_EPOCHS;
+    float kLimit = pc.rule == 0u ? 10.0 : (pc.rule == 6u ? 8.0 : GUIDING_MAX_EPOCHS);
     float maxWeight = pc.rule == 0u ? GUIDING_MAX_WEIGHT : trainingOf(pc.rule).maxWeight;
     bool ok = guidingStateFinite(state) && state.extra.y >= GUIDING_MIN_WEIGHT * 0.999 &&
               state.extra.y <= maxWeight * 1.001 && state.extra.z >= 0.0 &&
