@@ -259,7 +259,7 @@ TEST(Cli, BenchQualityLightChangeAndAutoCrop) {
       "configs": [{"name": "pt", "graph": "pt.json", "output": "trace.color"},
                   {"name": "pg", "graph": "pg.json", "output": "trace.color"}],
       "lightChange": {"scene": "glossy-floor", "to": "glossy-floor-sun-moved", "frames": 4,
-                      "settledFrames": 1}})";
+                      "settledFrames": 1, "runs": 2}})";
   std::string prefix = "GUIDEGRAPH_REFERENCE_DIR=" + (dir / "refs").string() + " " +
                        std::string(GUIDEGRAPH_TEST_CLI) + " bench-quality ";
   CommandResult r =
@@ -268,6 +268,9 @@ TEST(Cli, BenchQualityLightChangeAndAutoCrop) {
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("## Light change: glossy-floor to glossy-floor-sun-moved"));
   EXPECT_THAT(r.output, HasSubstr("placed where pg removes the most error of pt"));
+  EXPECT_THAT(r.output, HasSubstr("the mean of 2 run(s)"));
+  EXPECT_THAT(r.output, HasSubstr("| a fresh start settles after |"));
+  EXPECT_THAT(r.output, HasSubstr("| lit pixels 1 spp |"));
   for (const char* file : {"light-glossy-floor-crop.png", "light-light-change.png"})
     EXPECT_TRUE(std::filesystem::exists(dir / "out" / file)) << file;
   std::ifstream csv(dir / "out" / "light.csv");
@@ -285,6 +288,17 @@ TEST(Cli, BenchQualityLightChangeAndAutoCrop) {
              /*prefixBinary=*/false);
   EXPECT_EQ(bad.code, 1);
   EXPECT_THAT(bad.output, HasSubstr("need a sun"));
+
+  std::ofstream(dir / "noruns.json")
+      << R"({"name": "noruns", "size": [16, 8], "scenes": [],
+      "configs": [{"name": "pt", "graph": "pt.json"}],
+      "lightChange": {"scene": "glossy-floor", "to": "glossy-floor-sun-moved", "runs": 0}})";
+  CommandResult noRuns =
+      runCli(prefix + (dir / "noruns.json").string() + " --out " + (dir / "out3").string(),
+             /*prefixBinary=*/false);
+  EXPECT_EQ(noRuns.code, 1);
+  EXPECT_THAT(noRuns.output, HasSubstr("noruns.json: lightChange: frames must be at least 4"));
+  EXPECT_THAT(noRuns.output, HasSubstr("runs within 1..64"));
 }
 
 TEST(Cli, DeviceSelectionErrorsAreClear) {

@@ -348,16 +348,27 @@ void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
      << " frames is scored against " << lc.to << "'s reference. *Settled* is the median of "
      << lc.settledFrames << " frames of a run trained under the new sun from the start; "
      << "*recovered after* is the first frame from which four frames' mean relMSE is within "
-        "10% of it. Every figure is the mean of "
+        "10% of it; *a fresh start settles after* applies the same rule to that run's training "
+        "frames from an empty history: the floor for any recovery that restarts. Every figure is "
+        "the mean of "
      << lc.runs
      << " run(s) with different seeds, frame by frame (one 1-spp frame's relMSE is "
-        "heavy-tailed: a single run's curve crosses the 10% band by chance).\n\n| config | settled "
-        "relMSE | relMSE after 1 | 2 | 4 | 8 | 16 | recovered "
-        "after (frames) | settled FLIP | FLIP after 1 "
-        "|\n|---|---|---|---|---|---|---|---|---|---|\n";
+        "heavy-tailed: a single run's curve crosses the 10% band by chance).\n\n| config | "
+        "settled relMSE | relMSE after 1 | 2 | 4 | 8 | 16 | recovered after (frames) | a fresh "
+        "start settles after | settled FLIP | FLIP after 1 |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  auto frameError = [&](Graph& graph) {
+    return parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics")));
+  };
+  auto meanOverRuns = [](const std::vector<std::vector<ErrorMetrics>>& byFrame) {
+    std::vector<ErrorMetrics> mean;
+    for (const std::vector<ErrorMetrics>& runs : byFrame) mean.push_back(meanMetrics(runs));
+    return mean;
+  };
   for (const Config& config : spec.configs) {
     std::vector<ErrorMetrics> settledRuns;
-    std::vector<std::vector<ErrorMetrics>> framesRuns(lc.frames);  // [frame][run]
+    // [frame][run]: after the change, and a fresh start's training under the new light.
+    std::vector<std::vector<ErrorMetrics>> afterRuns(lc.frames), freshRuns(spec.trainFrames);
     for (uint32_t run = 0; run < lc.runs; ++run) {
       GraphOptions runOptions = options;
       runOptions.seed = run;
@@ -365,38 +376,43 @@ void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
       gpu.setSun(*after.sun);
       {
         Graph graph(device, registry, shaders, benchGraph(config, registry, reference), runOptions);
-        for (uint32_t f = 0; f < spec.warmup + spec.trainFrames; ++f) graph.execute();
+        for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
+        graph.reset();
+        for (uint32_t f = 0; f < spec.trainFrames; ++f) {
+          graph.execute();
+          freshRuns[f].push_back(frameError(graph));
+        }
         std::vector<ErrorMetrics> frames;
         for (uint32_t f = 0; f < lc.settledFrames; ++f) {
           graph.execute();
-          frames.push_back(
-              parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
+          frames.push_back(frameError(graph));
         }
         settledRuns.push_back(medianMetrics(frames));
       }
       gpu.setSun(*before->sun);
       Graph graph(device, registry, shaders, benchGraph(config, registry, reference), runOptions);
-      for (uint32_t f = 0; f < spec.warmup + spec.trainFrames; ++f) graph.execute();
+      for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
+      graph.reset();
+      for (uint32_t f = 0; f < spec.trainFrames; ++f) graph.execute();
       gpu.setSun(*after.sun);
       for (uint32_t f = 0; f < lc.frames; ++f) {
         graph.execute();
-        framesRuns[f].push_back(
-            parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
+        afterRuns[f].push_back(frameError(graph));
       }
       gpu.setSun(*before->sun);
     }
     ErrorMetrics settled = meanMetrics(settledRuns);
-    std::vector<ErrorMetrics> frames;
-    for (uint32_t f = 0; f < lc.frames; ++f) {
-      frames.push_back(meanMetrics(framesRuns[f]));
-      rows.push_back({"light-change", lc.to, config.name, "static", f, 1, 0, 0, frames.back()});
-    }
+    std::vector<ErrorMetrics> frames = meanOverRuns(afterRuns);
+    for (uint32_t f = 0; f < lc.frames; ++f)
+      rows.push_back({"light-change", lc.to, config.name, "static", f, 1, 0, 0, frames[f]});
     auto at = [&](uint32_t n) { return n <= frames.size() ? frames[n - 1].relMse : NAN; };
     char line[512];
     std::snprintf(line, sizeof line,
-                  "| %s | %.4g | %.4g | %.4g | %.4g | %.4g | %.4g | %s | %.4f | %.4f |\n",
+                  "| %s | %.4g | %.4g | %.4g | %.4g | %.4g | %.4g | %s | %s | %.4f | %.4f |\n",
                   config.name.c_str(), settled.relMse, at(1), at(2), at(4), at(8), at(16),
-                  framesToRecover(frames, settled.relMse).c_str(), settled.flip, frames[0].flip);
+                  framesToRecover(frames, settled.relMse).c_str(),
+                  framesToRecover(meanOverRuns(freshRuns), settled.relMse).c_str(), settled.flip,
+                  frames[0].flip);
     md << line;
     std::fprintf(stderr, "bench-quality: light change / %s: settled relMSE %.4g, after 1 %.4g\n",
                  config.name.c_str(), settled.relMse, at(1));
