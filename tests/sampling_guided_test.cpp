@@ -297,6 +297,19 @@ TEST_F(GuidedMixture, MaxEpochsKeepsTheStepAndFollowsAMovedTarget) {
   for (const EmResult& r : runEm(device, *shaders, 64, 10000, 0, 6)) EXPECT_EQ(r.flags[0], 0.0f);
 }
 
+// A batch that holds only its lit samples and says how many it stands for (batchSamples, as a
+// world cell's does) trains as the whole batch with its dark samples would: the same mean
+// weight (2 lit in 5 once trained: 0.4) and the same lobe.
+TEST_F(GuidedMixture, BatchSamplesStandsForTheDarkSamplesLeftOut) {
+  LobeSummary litOnly = summarise(runEm(device, *shaders, 64, 200, 7, 2));
+  LobeSummary withDark = summarise(runEm(device, *shaders, 64, 200, 8, 2));
+  EXPECT_NEAR(withDark.weight, 0.4, 0.02);
+  EXPECT_NEAR(litOnly.weight, withDark.weight, 0.02);
+  EXPECT_NEAR(litOnly.meanX, 0.3, 0.01);
+  EXPECT_NEAR(litOnly.meanY, 0.6, 0.01);
+  EXPECT_NEAR(litOnly.pi, withDark.pi, 0.1);
+}
+
 // All-zero batches after training: the lobe keeps its shape, the mean weight decays to 0.
 TEST_F(GuidedMixture, StepwiseAllZeroBatchesKeepTheLobe) {
   for (uint32_t rule : {1u, 2u}) {

@@ -183,6 +183,7 @@ void main() {
     training.lightingTest = pc.lightingTest;
     training.maxWeight = pc.maxWeight;
     training.maxEpochs = pc.maxEpochs;
+    training.batchSamples = 0.0;  // the window's samples are the whole batch
     guidingMixtureStep(lobes, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);
   } else {
     // The paper's rule is for one lobe (MixtureTrain.cpp refuses it with more).

@@ -1,10 +1,11 @@
 #version 460
 // Bins the trace's samples into cells: each finds its cell's slot (claiming an empty one for
 // a new key by compare-and-swap) and stores its square point in the cell's frame, weight and
-// pdfs into the cell's batch. A batch keeps a uniform random subset of the cell's samples
-// (reservoir sampling on the arrival count), not the first to arrive, which would always be
-// the pixels whose workgroups run first. Samples left out, or with no free slot in their
-// probe window, only count (header stats).
+// pdfs into the cell's batch. A batch keeps a uniform random subset of the cell's samples that
+// carry light (reservoir sampling on their arrival count), not the first to arrive, which
+// would always be the pixels whose workgroups run first; dark samples (weight 0) are only
+// counted, and WorldGuideTrain weighs the batch by both counts. Samples left out, or with no
+// free slot in their probe window, only count (header stats).
 #include "world_guide_cells.glsl"
 
 layout(local_size_x = 64) in;
@@ -47,6 +48,11 @@ void main() {
     return;
   }
   cells.cells[slot].keyAge.y = pc.frame;
+  atomicAdd(cells.cells[slot].keyAge.w, 1u);
+  if (!(weight > 0.0)) {
+    atomicAdd(cells.header.stats.w, 1u);
+    return;
+  }
   uint n = atomicAdd(cells.cells[slot].keyAge.z, 1u);
   if (n >= WORLD_BATCH) {
     // The (n + 1)-th sample replaces a uniformly chosen one with probability WORLD_BATCH /

@@ -1,6 +1,6 @@
 #version 460
 // Carries last frame's cells into this frame's buffer: a cell no sample has reached for
-// maxAge frames is evicted (its slot empty), every cell's sample count starts at 0, and a
+// maxAge frames is evicted (its slot empty), every cell's sample counts start at 0, and a
 // buffer laid out differently (the first frame, changed parameters) starts empty.
 #include "world_guide_cells.glsl"
 
@@ -42,7 +42,7 @@ void main() {
   bool stale = pc.frame - c.keyAge.y > pc.maxAge;
   bool finite = guidingStateFinite(GuidingState(c.moments, c.extra));
   if (c.keyAge.x == 0u || stale || !finite) c = emptyCell();
-  c.keyAge.z = 0u;
+  c.keyAge.zw = uvec2(0u);
   cells.cells[i].keyAge = c.keyAge;
   cells.cells[i].moments = c.moments;
   cells.cells[i].extra = c.extra;

@@ -294,6 +294,8 @@ struct GuidingTraining {
   float maxWeight;     // the largest total pi (at most GUIDING_MAX_WEIGHT)
   float maxEpochs;     // k stops counting here, so eta stays at least (maxEpochs + 1)^-exponent
                        // (0: at GUIDING_MAX_EPOCHS)
+  float batchSamples;  // > 0: the samples the batch stands for, of which it holds only some
+                       // of those with light (WorldGuide); 0: the batch's own training samples
 };
 
 const float GUIDING_LIGHTING_MIN_SAMPLES = 3.0;  // effective sample size the test needs
@@ -440,6 +442,7 @@ void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_
     w[i] = usable ? w[i] : 0.0;
     scale = max(scale, w[i]);
   }
+  if (t.batchSamples > 0.0 && measured > 0.0) measured = t.batchSamples;
   if (!(measured > 0.0)) return;
   float piMax = clamp(t.maxWeight, GUIDING_MIN_WEIGHT, GUIDING_MAX_WEIGHT);
   float kLimit =

@@ -24,7 +24,8 @@ struct WorldGuideHeader {
 };
 
 struct WorldCell {
-  uvec4 keyAge;   // key (0: empty), frame last fed a sample, samples this frame, 0
+  uvec4 keyAge;   // key (0: empty), frame last fed a sample, samples this frame with light
+                  // (the batch's reservoir count), all samples this frame
   vec4 moments;   // GuidingState.moments
   vec4 extra;     // GuidingState.extra (E[XY], pi, k, mean weight)
 };
@@ -39,7 +40,9 @@ struct WorldSample {
                          // direction; w: the pdf it was sampled with (<= 0: no sample)
 };
 
-// Samples a cell keeps per frame, a random subset of those it gets: guidingMixtureStep's batch.
+// Samples a cell keeps per frame, a random subset of those it gets that carry light (a weight
+// above 0): guidingMixtureStep's batch. The dark ones are only counted: in a dim scene most of
+// a cell's samples find nothing, and a subset of all of them would hold almost no light.
 const uint WORLD_BATCH = GUIDING_MAX_SAMPLES;
 
 vec2 octEncode(vec3 n) {

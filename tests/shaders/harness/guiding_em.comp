@@ -5,7 +5,9 @@
 // from the Gaussian every 37th batch; mode 3: mode 1 for half the frames, then all-zero batches;
 // mode 4: every sample on one point (a corner, an edge, then the centre); mode 5: a target
 // that is as broad as the uniform BRDF; mode 6: mode 1 whose Gaussian jumps to (0.7, 0.3) at
-// frame 100 (a moved light).
+// frame 100 (a moved light); mode 8: mode 1 with three samples in four dark (all but i = 0,
+// 4, 8, ...); mode 7: as many lit samples as mode 8 has, alone in the batch, which stands for
+// the n samples of mode 8 (batchSamples).
 // Rule (pc.rule): 0 the paper's guidingEmStep; 1 stepwise EM; 2 stepwise with the MAP prior,
 // the chi-square fit, pi by the second moment and the outlier clamp; 3 stepwise with the prior
 // and the outlier clamp only; 4 rule 2 with the lighting-change test; 5 rule 2 with pi capped
@@ -30,6 +32,7 @@ GuidingTraining trainingOf(uint rule) {
   t.lightingTest = rule == 4u ? 0.5 : 0.0;
   t.maxWeight = rule == 5u ? 0.5 : GUIDING_MAX_WEIGHT;
   t.maxEpochs = rule == 6u ? 8.0 : 0.0;
+  t.batchSamples = 0.0;
   return t;
 }
 
@@ -48,7 +51,7 @@ void main() {
     uint n = guidingSampleCount(min(state.extra.z, 10.0), 10.0);
     for (uint i = 0u; i < GUIDING_MAX_SAMPLES; ++i) {
       q[i] = INV_TWO_PI;
-      if (pc.mode == 1u || pc.mode == 2u || pc.mode == 3u || pc.mode == 6u) {
+      if (pc.mode == 1u || pc.mode == 2u || pc.mode == 3u || pc.mode >= 6u) {
         vec2 centre = pc.mode == 6u && f >= 100u ? vec2(0.7, 0.3) : vec2(0.3, 0.6);
         // N((0.3, 0.6), diag(0.01, 0.004)) by Box-Muller, clamped into the square: a target
         // f = q, so every weight f / q is 1.
@@ -64,6 +67,7 @@ void main() {
           q[i] = INV_TWO_PI;
         }
         if (pc.mode == 3u && f >= pc.frames / 2u) w[i] = 0.0;
+        if (pc.mode == 8u && i % 4u != 0u) w[i] = 0.0;
         continue;
       }
       if (pc.mode == 4u) {
@@ -104,7 +108,15 @@ void main() {
       for (uint i = 0u; i < n; ++i) x[i] = vec2(0.25, 0.75);
     }
     if (pc.rule == 0u) state = guidingEmStep(state, x, w, p, n, 10.0, 1u);
-    else state = guidingStepwiseStep(state, x, w, p, q, n, trainingOf(pc.rule));
+    else {
+      GuidingTraining t = trainingOf(pc.rule);
+      uint count = n;
+      if (pc.mode == 7u) {
+        count = (n + 3u) / 4u;
+        t.batchSamples = float(n);
+      }
+      state = guidingStepwiseStep(state, x, w, p, q, count, t);
+    }
     GuidingLobe lobe = lobeOf(state);
     float kLimit = pc.rule == 0u ? 10.0 : (pc.rule == 6u ? 8.0 : GUIDING_MAX_EPOCHS);
     float maxWeight = pc.rule == 0u ? GUIDING_MAX_WEIGHT : trainingOf(pc.rule).maxWeight;
