@@ -307,6 +307,45 @@ TEST_F(GuidedGraph, StaticCameraKeepsAndTrainsHistory) {
   }
 }
 
+// A wider training window (7x7, 9x9: up to 25 lit VPLs batched, the dark ones counted) trains
+// every lit pixel every frame with pi in range and nothing non-finite; other sizes are refused
+// by name.
+TEST_F(GuidedGraph, WiderWindowsTrainAndOtherSizesAreRefused) {
+  GpuScene scene(device, providedScene("cornell-box"));
+  for (int window : {7, 9}) {
+    SCOPED_TRACE("window " + std::to_string(window));
+    auto pg =
+        build(scene,
+              shippedGraph("pg", {"train.mixtureState", "train.mixtureMoments", "gbuffer.posW"},
+                           {{"train", "window", window}}),
+              32, 32);
+    for (int f = 0; f < 12; ++f) pg->execute();
+    std::vector<float> state = readTexture(device, pg->texture("train.mixtureState"));
+    std::vector<float> moments = readTexture(device, pg->texture("train.mixtureMoments"));
+    std::vector<float> pos = readTexture(device, pg->texture("gbuffer.posW"));
+    size_t geometry = 0, trained = 0;
+    for (size_t i = 0; i < state.size() / 4; ++i) {
+      for (int c = 0; c < 4; ++c) {
+        ASSERT_TRUE(std::isfinite(state[4 * i + c]) && std::isfinite(moments[4 * i + c]));
+      }
+      float pi = state[4 * i + 1];
+      EXPECT_GE(pi, 0.02f);
+      EXPECT_LE(pi, 0.75f * 1.001f);
+      if (pos[4 * i + 3] == 0.0f) continue;
+      ++geometry;
+      trained += state[4 * i + 2] == 12.0f;
+    }
+    ASSERT_GT(geometry, 500u);
+    EXPECT_GE(trained, geometry * 95 / 100);
+  }
+  try {
+    build(scene, shippedGraph("pg", {}, {{"train", "window", 6}}), 8, 8);
+    ADD_FAILURE() << "window 6 was accepted";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("MixtureTrain.window: expected 5, 7 or 9, got 6"));
+  }
+}
+
 // On glossy surfaces the learned lobe follows the view, so a camera move that turns the view
 // direction starts their history again; view-independent (diffuse) history survives it.
 TEST_F(GuidedGraph, GlossyHistoryRestartsWhenTheViewTurns) {

@@ -1,7 +1,8 @@
 #version 460
 // One online-EM step per pixel (the paper's training pass). A workgroup preloads the VPLs of
-// its tile and a 2-pixel apron into shared memory; each pixel then trains on its own VPL and
-// N - 1 others from its 5x5 window, N = (1 - min(k / kMax, 1)) * 15 + 5. A neighbour's VPL is
+// its tile and an apron into shared memory; each pixel then trains on its own VPL and N - 1
+// others from its 5x5 window, N = (1 - min(k / kMax, 1)) * 15 + 5, or (window 7 or 9, beyond
+// the paper) on up to 25 of its wider window's VPLs that carry light. A neighbour's VPL is
 // re-targeted: the direction from this pixel's x to its hit y, weighted by this pixel's target
 // luminance(Li fr cos) over the density with which that direction was generated, converted to
 // solid angle at x. Only BRDF-sampled VPLs train (unless the ablation says otherwise). Every
@@ -16,7 +17,12 @@
 #include "common/vpl.glsl"
 
 #define TILE 8
-#define APRON 2
+#ifndef MIXTURE_WINDOW_RADIUS  // MixtureTrain.window: 5x5 (the paper's), 7x7 or 9x9
+#define MIXTURE_WINDOW_RADIUS 2
+#endif
+#define APRON MIXTURE_WINDOW_RADIUS
+#define WINDOW (2 * APRON + 1)
+#define NEIGHBOURS (WINDOW * WINDOW - 1)
 #define SPAN (TILE + 2 * APRON)
 layout(local_size_x = TILE, local_size_y = TILE) in;
 
@@ -120,29 +126,41 @@ void main() {
   float epochs = min(lobes[0].extra.z, pc.kMax);
   uint count = pc.fixedSamples > 0u ? pc.fixedSamples : guidingSampleCount(epochs, pc.kMax);
   count = pc.neighbours == 0u ? 1u : min(count, GUIDING_MAX_SAMPLES);
-  // Own VPL first, then count - 1 distinct others of the window: a random start and a stride
-  // coprime to 24 walk a permutation of the 24 neighbours.
+  // Own VPL first, then the others of the window in a random order (a random start and a
+  // stride coprime to their number walk a permutation). A 5x5 window considers the first
+  // `count` (the paper's N); a wider one considers all and keeps up to GUIDING_MAX_SAMPLES of
+  // those that carry light, the batch standing for all it considered (batchSamples).
   Rng rng = rngInit(uvec2(pixel), frameData.frameInfo.z ^ 0x9e3779b9u, frameData.frameInfo.w);
+#if NEIGHBOURS == 24
   const uint strides[8] = uint[8](1u, 5u, 7u, 11u, 13u, 17u, 19u, 23u);
-  uint start = min(uint(rngNext(rng) * 24.0), 23u);
+#elif NEIGHBOURS == 48
+  const uint strides[8] = uint[8](1u, 5u, 7u, 11u, 13u, 17u, 19u, 23u);
+#else  // 80
+  const uint strides[8] = uint[8](1u, 3u, 7u, 9u, 11u, 13u, 17u, 19u);
+#endif
+  uint start = min(uint(rngNext(rng) * float(NEIGHBOURS)), uint(NEIGHBOURS - 1));
   uint stride = strides[min(uint(rngNext(rng) * 8.0), 7u)];
   uint required = pc.allSamples != 0u ? VPL_VALID : (VPL_VALID | VPL_BRDF_SAMPLED);
+  uint considered = pc.neighbours == 0u ? 1u : (NEIGHBOURS == 24 ? count : uint(NEIGHBOURS + 1));
 
   vec2 squarePoints[GUIDING_MAX_SAMPLES];
   float weights[GUIDING_MAX_SAMPLES];
   float brdfPdfs[GUIDING_MAX_SAMPLES];
   float sourcePdfs[GUIDING_MAX_SAMPLES];  // < 0: not a training sample
-  ivec2 local = ivec2(gl_LocalInvocationID.xy) + APRON;
-  for (uint j = 0u; j < count; ++j) {
+  for (uint j = 0u; j < GUIDING_MAX_SAMPLES; ++j) {
     weights[j] = 0.0;
     squarePoints[j] = vec2(0.5);
     brdfPdfs[j] = 0.0;
     sourcePdfs[j] = -1.0;
+  }
+  ivec2 local = ivec2(gl_LocalInvocationID.xy) + APRON;
+  uint batched = 0u, lit = 0u, arrived = 0u;
+  for (uint j = 0u; j < considered; ++j) {
     ivec2 offset = ivec2(0);
     if (j > 0u) {
-      uint k = (start + (j - 1u) * stride) % 24u;
-      k += k >= 12u ? 1u : 0u;  // skip the centre of the 5x5 window
-      offset = ivec2(int(k % 5u) - 2, int(k / 5u) - 2);
+      uint k = (start + (j - 1u) * stride) % uint(NEIGHBOURS);
+      k += k >= uint(NEIGHBOURS / 2) ? 1u : 0u;  // skip the centre of the window
+      offset = ivec2(int(k % uint(WINDOW)) - APRON, int(k / uint(WINDOW)) - APRON);
     }
     uint slot = uint((local.y + offset.y) * SPAN + local.x + offset.x);
     vec4 radianceFlags = sharedRadiance[slot];
@@ -166,12 +184,24 @@ void main() {
     }
     vec3 wiLocal = transpose(frame) * direction;
     if (!(wiLocal.z > 0.0) || !(pdf > 0.0)) continue;
+    ++arrived;
+    if (!(luminance(radianceFlags.rgb) > 0.0)) continue;  // dark: counted, not batched
+    ++lit;
+    if (batched >= GUIDING_MAX_SAMPLES) continue;
     float target = luminance(radianceFlags.rgb * brdfEvalCos(m, woLocal, wiLocal));
-    weights[j] = target / pdf;
-    squarePoints[j] = hemisphereToSquareEqualArea(wiLocal);
-    brdfPdfs[j] = brdfPdf(m, woLocal, wiLocal);
-    sourcePdfs[j] = pdf;
+    weights[batched] = target / pdf;
+    squarePoints[batched] = hemisphereToSquareEqualArea(wiLocal);
+    brdfPdfs[batched] = brdfPdf(m, woLocal, wiLocal);
+    sourcePdfs[batched] = pdf;
+    ++batched;
   }
+  // A batch of only dark samples is one dark sample standing for all of them.
+  if (batched == 0u && arrived > 0u) {
+    sourcePdfs[0] = 1.0;
+    batched = 1u;
+  }
+  count = batched;
+  float batchSamples = lit > 0u ? float(batched) * float(arrived) / float(lit) : float(arrived);
   if (pc.rule == 1u) {  // stepwise
     GuidingTraining training;
     training.stepExponent = pc.stepExponent;
@@ -183,7 +213,7 @@ void main() {
     training.lightingTest = pc.lightingTest;
     training.maxWeight = pc.maxWeight;
     training.maxEpochs = pc.maxEpochs;
-    training.batchSamples = 0.0;  // the window's samples are the whole batch
+    training.batchSamples = batchSamples;
     guidingMixtureStep(lobes, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);
   } else {
     // The paper's rule is for one lobe (MixtureTrain.cpp refuses it with more).

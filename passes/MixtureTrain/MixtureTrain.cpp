@@ -1,5 +1,7 @@
-// The guiding training pass: one online-EM step per pixel over VPLs of a 5x5 window, see
-// MixtureTrain.comp and docs/guiding.md.
+// The guiding training pass: one online-EM step per pixel over VPLs of its window (5x5, the
+// paper's, or wider), see MixtureTrain.comp and docs/guiding.md.
+#include <string>
+
 #include "common/gbuffer_channels.h"
 #include "common/guiding_lobes.h"
 #include "common/guiding_training.h"
@@ -21,7 +23,11 @@ class MixtureTrain : public ComputePass {
     s.addInt("fixedSamples", 0, 0, 25,
              "VPLs per pixel and frame (25: the whole 5x5 window); 0: the adaptive N = "
              "(1 - min(k/kMax, 1)) * 15 + 5");
-    s.addBool("neighbours", true, "train on the VPLs of the 5x5 window, not only the pixel's own");
+    s.addBool("neighbours", true, "train on the VPLs of the window, not only the pixel's own");
+    s.addInt("window", 5, 5, 9,
+             "the neighbourhood whose VPLs train a pixel: 5 (5x5, the paper's), 7 or 9; a wider "
+             "one batches up to 25 of its VPLs that carry light and counts the dark ones")
+        .recompiles = true;
     s.addBool("allSamples", false,
               "train on guided samples too (the paper found this drives pi to 1: an ablation)");
     s.addInt("emIterations", 1, 1, 8,
@@ -52,6 +58,10 @@ class MixtureTrain : public ComputePass {
   void addDefines(const CompileContext&, ShaderDefines& defines) const override {
     if (guidingLobes(params()) > 1 && params().getString("rule") == "paper")
       throw Error("MixtureTrain: lobes > 1 needs rule \"stepwise\" (the paper's rule has one)");
+    int window = params().getInt("window");
+    if (window != 5 && window != 7 && window != 9)
+      throw Error("MixtureTrain.window: expected 5, 7 or 9, got " + std::to_string(window));
+    defines.insert_or_assign("MIXTURE_WINDOW_RADIUS", std::to_string((window - 1) / 2));
     defineGuidingLobes(defines, params());
   }
 };
