@@ -1,7 +1,9 @@
-// MixtureTrain's 5x5 window at pass level: with one valid VPL in the whole image, at each of
-// the 24 offsets in turn, the centre pixel trains on it (its state moves), and with none it
-// does not. An off-by-one in the window walk (the centre read twice, a neighbour never) fails.
+// MixtureTrain's window at pass level, 5x5 (the paper's) and 7x7: with one valid VPL in the
+// whole image, at each of the 24 or 48 offsets in turn, the centre pixel trains on it (its
+// state moves), and with none it does not. An off-by-one in the window walk (the centre read
+// twice, a neighbour never) fails.
 #include <cstring>
+#include <string>
 
 #include "guidegraph/resource.h"
 #include "test_common.h"
@@ -10,7 +12,7 @@ namespace guidegraph::test {
 namespace {
 
 constexpr uint32_t kSize = 8;             // one 8x8 workgroup tile
-constexpr int kCentre = 3;                // its window lies inside the image
+constexpr int kCentre = 3;                // its window (up to 7x7) lies inside the image
 constexpr uint32_t kVplFloats = 12;       // common/vpl.glsl: three vec4
 constexpr uint32_t kValidBrdf = 1u | 2u;  // VPL_VALID | VPL_BRDF_SAMPLED
 
@@ -41,7 +43,7 @@ HostBuffer* TrainInputs::source = nullptr;
 const char* kGraph = R"({
   "passes": {
     "in": { "type": "TrainInputs" },
-    "train": { "type": "MixtureTrain", "params": { "fixedSamples": 25 } }
+    "train": { "type": "MixtureTrain", "params": { "fixedSamples": 25, "window": WINDOW } }
   },
   "edges": [
     ["in.posW", "train.posW"], ["in.normW", "train.normW"], ["in.baseColor", "train.baseColor"],
@@ -64,12 +66,22 @@ class MixtureTrainWindow : public GraphTest {
     GraphTest::SetUp();
     registry.add<TrainInputs>("TrainInputs", "MixtureTrain inputs written by the test");
   }
+  void checkEachOffsetIsRead(int window);
 };
 
 TEST_F(MixtureTrainWindow, EachOffsetOfTheWindowIsReadOnce) {
+  for (int window : {5, 7}) {
+    SCOPED_TRACE("window " + std::to_string(window));
+    checkEachOffsetIsRead(window);
+  }
+}
+
+void MixtureTrainWindow::checkEachOffsetIsRead(int window) {
   HostBuffer vpls(device, size_t(kSize) * kSize * kVplFloats * 4, "test.vpl");
   TrainInputs::source = &vpls;
-  auto graph = makeGraph(kGraph, kSize, kSize, "train.json");
+  std::string json = kGraph;
+  json.replace(json.find("WINDOW"), 6, std::to_string(window));
+  auto graph = makeGraph(json, kSize, kSize, "train.json");
   // A diffuse plane z = 0 facing +z, every pixel 0.1 apart; the lobe starts untrained.
   const size_t texels = size_t(kSize) * kSize;
   std::vector<float> pos(texels * 4), normal(texels * 4), base(texels * 4), spec(texels * 4),
@@ -123,8 +135,9 @@ TEST_F(MixtureTrainWindow, EachOffsetOfTheWindowIsReadOnce) {
   EXPECT_EQ(train(nullptr), untrained) << "no VPL, no change: the comparison below means it";
   int own[2] = {0, 0};
   EXPECT_NE(train(own), untrained) << "the pixel's own VPL";
-  for (int dy = -2; dy <= 2; ++dy) {
-    for (int dx = -2; dx <= 2; ++dx) {
+  const int radius = window / 2;
+  for (int dy = -radius; dy <= radius; ++dy) {
+    for (int dx = -radius; dx <= radius; ++dx) {
       if (dx == 0 && dy == 0) continue;
       int offset[2] = {dx, dy};
       EXPECT_NE(train(offset), untrained)
