@@ -27,7 +27,12 @@ class WorldGuide : public RenderPass {
              "normal bins per cube-face side (1: six, one per axis direction)");
     s.addInt("probes", 8, 1, 64, "slots tried per key (linear probing)");
     s.addInt("maxAge", 64, 1, 1 << 20, "frames a cell that no sample reaches is kept");
-    addStepwiseTrainingParams(s, "", {0.1, true, true, 20.0});
+    addStepwiseTrainingParams(s, "",
+                              {.priorStrength = 0.1,
+                               .fitVariance = true,
+                               .varianceWeight = true,
+                               .outlierClamp = 20.0,
+                               .maxWeight = 0.75});
     return s;
   }
 
