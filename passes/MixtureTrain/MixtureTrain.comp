@@ -131,12 +131,10 @@ void main() {
   // `count` (the paper's N); a wider one considers all and keeps up to GUIDING_MAX_SAMPLES of
   // those that carry light, the batch standing for all it considered (batchSamples).
   Rng rng = rngInit(uvec2(pixel), frameData.frameInfo.z ^ 0x9e3779b9u, frameData.frameInfo.w);
-#if NEIGHBOURS == 24
-  const uint strides[8] = uint[8](1u, 5u, 7u, 11u, 13u, 17u, 19u, 23u);
-#elif NEIGHBOURS == 48
-  const uint strides[8] = uint[8](1u, 5u, 7u, 11u, 13u, 17u, 19u, 23u);
-#else  // 80
+#if NEIGHBOURS == 80
   const uint strides[8] = uint[8](1u, 3u, 7u, 9u, 11u, 13u, 17u, 19u);
+#else  // 24 or 48: both 2^a 3
+  const uint strides[8] = uint[8](1u, 5u, 7u, 11u, 13u, 17u, 19u, 23u);
 #endif
   uint start = min(uint(rngNext(rng) * float(NEIGHBOURS)), uint(NEIGHBOURS - 1));
   uint stride = strides[min(uint(rngNext(rng) * 8.0), 7u)];
