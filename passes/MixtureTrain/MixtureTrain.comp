@@ -46,15 +46,7 @@ layout(push_constant) uniform Constants {
   float glossyRoughness;  // below it the material's BRDF is peaked...
   float glossyMaxWeight;  // ...and pi stays below this
   uint rule;              // the schema's choice: 0 the paper's alpha = 0.7^k blend, 1 stepwise EM
-  float stepExponent;     // stepwise: eta_k = (k + 1)^-stepExponent
-  float priorStrength;    // stepwise: MAP prior weight (0: none)
-  float priorVariance;    // stepwise: the prior lobe's variance
-  uint fitVariance;       // stepwise: chi-square M-step
-  uint varianceWeight;    // stepwise: pi by the second moment
-  float outlierClamp;     // stepwise: cap on a training weight, in mean weights (0: off)
-  float lightingTest;     // stepwise: lighting-change test threshold (0: off)
-  float maxWeight;        // stepwise: the largest total pi
-  float maxEpochs;        // stepwise: k stops counting here (0: no limit)
+  GUIDING_TRAINING_CONSTANTS  // the stepwise rule's (guiding.glsl)
 } pc;
 
 // The tile plus apron: hit, pdfs, radiance, flags and the position the VPL was generated at.
@@ -201,17 +193,7 @@ void main() {
   count = batched;
   float batchSamples = lit > 0u ? float(batched) * float(arrived) / float(lit) : float(arrived);
   if (pc.rule == 1u) {  // stepwise
-    GuidingTraining training;
-    training.stepExponent = pc.stepExponent;
-    training.priorStrength = pc.priorStrength;
-    training.priorVariance = pc.priorVariance;
-    training.fitVariance = pc.fitVariance != 0u;
-    training.varianceWeight = pc.varianceWeight != 0u;
-    training.outlierClamp = pc.outlierClamp;
-    training.lightingTest = pc.lightingTest;
-    training.maxWeight = pc.maxWeight;
-    training.maxEpochs = pc.maxEpochs;
-    training.batchSamples = batchSamples;
+    GuidingTraining training = guidingTrainingOf(pc, batchSamples);
     guidingMixtureStep(lobes, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);
   } else {
     // The paper's rule is for one lobe (MixtureTrain.cpp refuses it with more).

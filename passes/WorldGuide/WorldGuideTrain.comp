@@ -35,18 +35,9 @@ void main() {
     brdfPdfs[j] = uintBitsToFloat(b.z);
     sourcePdfs[j] = uintBitsToFloat(b.w);
   }
-  GuidingTraining t;
-  t.stepExponent = pc.stepExponent;
-  t.priorStrength = pc.priorStrength;
-  t.priorVariance = pc.priorVariance;
-  t.fitVariance = pc.fitVariance != 0u;
-  t.varianceWeight = pc.varianceWeight != 0u;
-  t.outlierClamp = pc.outlierClamp;
-  t.lightingTest = pc.lightingTest;
-  t.maxWeight = pc.maxWeight;
-  t.maxEpochs = pc.maxEpochs;
   // The batch's share of the lit samples, scaled to all the samples that arrived.
-  t.batchSamples = lit > 0u ? float(count) * float(arrived) / float(lit) : float(arrived);
+  float batchSamples = lit > 0u ? float(count) * float(arrived) / float(lit) : float(arrived);
+  GuidingTraining t = guidingTrainingOf(pc, batchSamples);
   GuidingState lobes[GUIDING_LOBES];
   lobes[0] = GuidingState(c.moments, c.extra);
   guidingMixtureStep(lobes, x, w, brdfPdfs, sourcePdfs, count, t);

@@ -11,14 +11,5 @@ layout(push_constant) uniform Constants {
   float cellSize;  // world units
   uint frame;      // this frame's number, from 1
   uint samples;    // samples in the trace's buffer
-  // The stepwise training rule (guiding.glsl's GuidingTraining).
-  float stepExponent;
-  float priorStrength;
-  float priorVariance;
-  uint fitVariance;
-  uint varianceWeight;
-  float outlierClamp;
-  float lightingTest;
-  float maxWeight;
-  float maxEpochs;
+  GUIDING_TRAINING_CONSTANTS  // the stepwise rule's (guiding.glsl)
 } pc;

@@ -298,6 +298,25 @@ struct GuidingTraining {
                        // of those with light (WorldGuide); 0: the batch's own training samples
 };
 
+// The rule's push constants, named as addStepwiseTrainingParams (guiding_training.h) names the
+// parameters that fill them: a pass that trains declares them with GUIDING_TRAINING_CONSTANTS
+// in its push-constant block and reads them with guidingTrainingOf, so each new option is
+// written once.
+#define GUIDING_TRAINING_CONSTANTS                                                        \
+  float stepExponent;                                                                     \
+  float priorStrength;                                                                    \
+  float priorVariance;                                                                    \
+  uint fitVariance;                                                                       \
+  uint varianceWeight;                                                                    \
+  float outlierClamp;                                                                     \
+  float lightingTest;                                                                     \
+  float maxWeight;                                                                        \
+  float maxEpochs;
+#define guidingTrainingOf(c, batchSamples)                                                \
+  GuidingTraining((c).stepExponent, (c).priorStrength, (c).priorVariance,                 \
+                  (c).fitVariance != 0u, (c).varianceWeight != 0u, (c).outlierClamp,      \
+                  (c).lightingTest, (c).maxWeight, (c).maxEpochs, (batchSamples))
+
 const float GUIDING_LIGHTING_MIN_SAMPLES = 3.0;  // effective sample size the test needs
 
 const float GUIDING_MAX_EPOCHS = 65536.0;  // k saturates here (eta is then ~4e-4)
