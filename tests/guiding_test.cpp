@@ -408,6 +408,8 @@ TEST_F(GuidedGraph, UnbiasedOnEveryProvidedScene) {
                         {"ajar-door", 1, false, "pg_world"},
                         {"cornell-indirect", 1, false, "pg_world"},
                         {"glossy-floor", 1, false, "pg_world"},
+                        // Every surface glossy: each world cell's pi capped at sampling.
+                        {"sponza-glossy", 1, false, "pg_world"},
                         {"cornell-box", 1, false, "pg_world", 64}};
   for (const Case& c : cases) {
     std::string name = c.scene;

@@ -73,6 +73,8 @@ layout(push_constant) uniform Constants {
   float clamp;  // 0: off
   float guidingMinRoughness;  // below it the first bounce samples the BRDF only
   uint vplMisWeighted;  // 1: the VPL's Li counts emission found by the first bounce MIS-weighted
+  float worldGlossyRoughness;  // below it a world cell's pi is capped by worldGlossyMaxWeight
+  float worldGlossyMaxWeight;
 } pc;
 
 BrdfParams brdfOf(vec3 baseRgb, float metallic, float specular, float roughness) {
@@ -198,6 +200,11 @@ Strategy worldStrategy(Surface s, BsdfParams m, vec3 t, vec3 b) {
     if (!guidingStateFinite(state) || state.extra.z < 1.0) return st;
     GuidingLobe lobe = lobeOf(state);
     if (!(lobe.weight > 0.0 && lobe.weight <= 1.0)) return st;
+    // A cell is shared by every material in it and learns the light arriving, not the BRDF's
+    // product with it: where the BRDF is peaked the product follows the BRDF, which then keeps
+    // the larger share (as MixtureTrain's glossyMaxWeight does for the first bounce).
+    if (m.brdf.roughness < pc.worldGlossyRoughness)
+      lobe.weight = min(lobe.weight, pc.worldGlossyMaxWeight);
     st.kind = STRATEGY_GUIDED;
     st.lobes = guidingSingleLobe(lobe);
     st.lobeFromLocal = transpose(worldCellFrame(bin, side)) * mat3(t, b, s.shadingNormal);

@@ -43,6 +43,11 @@ class GuidedPathTrace : public ComputePass {
               "sample the bounces after the first from the world-space guide (WorldGuide's "
               "cells) and write its training samples")
         .recompiles = true;
+    s.addFloat("worldGlossyRoughness", 0.5, 0.0, 2.0,
+               "materials with roughness below this are glossy: a world cell's pi is capped "
+               "there by worldGlossyMaxWeight");
+    s.addFloat("worldGlossyMaxWeight", 0.5, 0.0, 1.0,
+               "the largest pi of a world cell at a glossy vertex (the BRDF keeps the rest)");
     return s;
   }
 

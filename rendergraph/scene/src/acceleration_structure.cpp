@@ -59,6 +59,26 @@ SceneAccelerationStructure::SceneAccelerationStructure(Device& device,
                                                        std::span<const uint32_t> indices,
                                                        bool opaque)
     : device_(device) {
+  // A throw leaves no destructor to run: what was created so far is released here.
+  try {
+    build(positions, indices, opaque);
+  } catch (...) {
+    release();
+    throw;
+  }
+}
+
+void SceneAccelerationStructure::build(std::span<const glm::vec3> positions,
+                                       std::span<const uint32_t> indices, bool opaque) {
+  Device& device = device_;
+  // The build's inputs and scratch memory, freed on every way out of this function.
+  struct Temporaries {
+    SceneAccelerationStructure& owner;
+    DeviceBuffer vertices, indices, instance, scratch;
+    ~Temporaries() {
+      for (DeviceBuffer* b : {&vertices, &indices, &instance, &scratch}) owner.destroy(*b);
+    }
+  } temporaries{*this, {}, {}, {}, {}};
   if (!device.usesRayQuery()) {
     throw Error("SceneAccelerationStructure: device " + device.name() +
                 " was created without ray queries");
@@ -90,9 +110,11 @@ SceneAccelerationStructure::SceneAccelerationStructure(Device& device,
   // Build inputs in host-visible memory: read once by the builder, then freed.
   const VkBufferUsageFlags input =
       VK_BUFFER_USAGE_ACCELERATION_STRUCTURE_BUILD_INPUT_READ_ONLY_BIT_KHR;
-  DeviceBuffer vertexBuffer = createBuffer(positions.size_bytes(), input, true);
+  DeviceBuffer& vertexBuffer = temporaries.vertices;
+  vertexBuffer = createBuffer(positions.size_bytes(), input, true);
   std::memcpy(vertexBuffer.mapped, positions.data(), positions.size_bytes());
-  DeviceBuffer indexBuffer = createBuffer(indices.size_bytes(), input, true);
+  DeviceBuffer& indexBuffer = temporaries.indices;
+  indexBuffer = createBuffer(indices.size_bytes(), input, true);
   std::memcpy(indexBuffer.mapped, indices.data(), indices.size_bytes());
 
   VkAccelerationStructureGeometryKHR triangles{
@@ -109,8 +131,8 @@ SceneAccelerationStructure::SceneAccelerationStructure(Device& device,
   data.indexData.deviceAddress = indexBuffer.address;
 
   // One instance, the identity, with back faces kept: the BVH path culls nothing either.
-  DeviceBuffer instanceBuffer =
-      createBuffer(sizeof(VkAccelerationStructureInstanceKHR), input, true);
+  DeviceBuffer& instanceBuffer = temporaries.instance;
+  instanceBuffer = createBuffer(sizeof(VkAccelerationStructureInstanceKHR), input, true);
   VkAccelerationStructureGeometryKHR instances{
       VK_STRUCTURE_TYPE_ACCELERATION_STRUCTURE_GEOMETRY_KHR};
   instances.geometryType = VK_GEOMETRY_TYPE_INSTANCES_KHR;
@@ -172,8 +194,8 @@ SceneAccelerationStructure::SceneAccelerationStructure(Device& device,
 
   // One scratch buffer serves both builds, one after the other.
   VkDeviceSize alignment = limits.minAccelerationStructureScratchOffsetAlignment;
-  DeviceBuffer scratch =
-      createBuffer(scratchBytes + alignment, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, false);
+  DeviceBuffer& scratch = temporaries.scratch;
+  scratch = createBuffer(scratchBytes + alignment, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, false);
   VkDeviceAddress scratchAddress = alignUp(scratch.address, alignment);
   device.submitAndWait([&](VkCommandBuffer cmd) {
     for (Level& level : levels) {
@@ -197,19 +219,20 @@ SceneAccelerationStructure::SceneAccelerationStructure(Device& device,
       vkCmdPipelineBarrier2(cmd, &dependency);
     }
   });
-  destroy(scratch);
-  destroy(instanceBuffer);
-  destroy(indexBuffer);
-  destroy(vertexBuffer);
   buildSeconds_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
 SceneAccelerationStructure::~SceneAccelerationStructure() {
+  release();
+}
+
+void SceneAccelerationStructure::release() {
   vkDeviceWaitIdle(device_.handle());
   if (destroyAccelerationStructure_) {
     if (topLevel_) destroyAccelerationStructure_(device_.handle(), topLevel_, nullptr);
     if (bottomLevel_) destroyAccelerationStructure_(device_.handle(), bottomLevel_, nullptr);
   }
+  topLevel_ = bottomLevel_ = VK_NULL_HANDLE;
   destroy(topBuffer_);
   destroy(bottomBuffer_);
 }

@@ -36,6 +36,9 @@ class SceneAccelerationStructure {
     VkDeviceAddress address = 0;
     void* mapped = nullptr;
   };
+  void build(std::span<const glm::vec3> positions, std::span<const uint32_t> indices, bool opaque);
+  // Destroys both levels and their buffers (what exists of them).
+  void release();
   DeviceBuffer createBuffer(uint64_t bytes, VkBufferUsageFlags usage, bool hostVisible);
   void destroy(DeviceBuffer& b);
 
