@@ -318,18 +318,25 @@ std::string framesToRecover(const std::vector<ErrorMetrics>& after, double settl
   return "> " + std::to_string(after.size() - 3);
 }
 
-void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
-                      ShaderLibrary& shaders, ReferenceCache& references, std::vector<Row>& rows,
-                      std::ostringstream& md) {
+// What the light-change bench needs of both scenes: the one trained under, the one changed to
+// (the same glTF, another sun) and the latter's reference.
+struct LightChangeScenes {
+  std::shared_ptr<const Scene> before;
+  Scene after;
+  std::filesystem::path reference;
+};
+
+LightChangeScenes loadLightChangeScenes(const Spec& spec, Device& device, PassRegistry& registry,
+                                        ShaderLibrary& shaders, ReferenceCache& references) {
   const LightChange& lc = *spec.lightChange;
-  auto before = std::make_shared<const Scene>(loadScene(sceneFileOf(lc.scene)));
-  Scene after = loadScene(sceneFileOf(lc.to));
-  if (!before->sun || !after.sun)
+  LightChangeScenes scenes{std::make_shared<const Scene>(loadScene(sceneFileOf(lc.scene))),
+                           loadScene(sceneFileOf(lc.to)),
+                           {}};
+  if (!scenes.before->sun || !scenes.after.sun)
     throw Error("lightChange: both '" + lc.scene + "' and '" + lc.to + "' need a sun (it moves)");
-  if (before->triangleCount() != after.triangleCount())
+  if (scenes.before->triangleCount() != scenes.after.triangleCount())
     throw Error("lightChange: '" + lc.to + "' must be '" + lc.scene +
                 "' with another sun (same glTF), but its triangle count differs");
-  GpuScene gpu(device, before);
   ReferenceRequest request;
   request.scene = sceneFileOf(lc.to);
   request.width = spec.width;
@@ -337,11 +344,78 @@ void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
   auto spp = spec.referenceSppByScene.find(lc.scene);
   request.spp = spp == spec.referenceSppByScene.end() ? spec.referenceSpp : spp->second;
   request.params = spec.referenceParams;
-  std::filesystem::path reference = references.ensure(device, registry, shaders, request);
-  GraphOptions options;
-  options.width = spec.width;
-  options.height = spec.height;
-  options.scene = &gpu;
+  scenes.reference = references.ensure(device, registry, shaders, request);
+  return scenes;
+}
+
+// One configuration's light change, each figure the mean over the runs, frame by frame.
+struct LightChangeErrors {
+  ErrorMetrics settled;             // trained under the new light from the start
+  std::vector<ErrorMetrics> after;  // [f]: f + 1 frames after the change
+  std::vector<ErrorMetrics> fresh;  // [f]: the fresh start's training frame f
+};
+
+LightChangeErrors measureLightChange(const Spec& spec, const Config& config,
+                                     const LightChangeScenes& scenes, GpuScene& gpu, Device& device,
+                                     PassRegistry& registry, ShaderLibrary& shaders) {
+  const LightChange& lc = *spec.lightChange;
+  auto frameError = [&](Graph& graph) {
+    return parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics")));
+  };
+  auto trainedGraph = [&](uint32_t seed) {
+    GraphOptions options;
+    options.width = spec.width;
+    options.height = spec.height;
+    options.scene = &gpu;
+    options.seed = seed;
+    auto graph = std::make_unique<Graph>(device, registry, shaders,
+                                         benchGraph(config, registry, scenes.reference), options);
+    for (uint32_t f = 0; f < spec.warmup; ++f) graph->execute();
+    graph->reset();
+    return graph;
+  };
+  std::vector<ErrorMetrics> settledRuns;
+  // [frame][run]: after the change, and a fresh start's training under the new light.
+  std::vector<std::vector<ErrorMetrics>> afterRuns(lc.frames), freshRuns(spec.trainFrames);
+  for (uint32_t run = 0; run < lc.runs; ++run) {
+    gpu.setSun(*scenes.after.sun);
+    {
+      auto fresh = trainedGraph(run);
+      for (uint32_t f = 0; f < spec.trainFrames; ++f) {
+        fresh->execute();
+        freshRuns[f].push_back(frameError(*fresh));
+      }
+      std::vector<ErrorMetrics> frames;
+      for (uint32_t f = 0; f < lc.settledFrames; ++f) {
+        fresh->execute();
+        frames.push_back(frameError(*fresh));
+      }
+      settledRuns.push_back(medianMetrics(frames));
+    }
+    gpu.setSun(*scenes.before->sun);
+    auto changed = trainedGraph(run);
+    for (uint32_t f = 0; f < spec.trainFrames; ++f) changed->execute();
+    gpu.setSun(*scenes.after.sun);
+    for (uint32_t f = 0; f < lc.frames; ++f) {
+      changed->execute();
+      afterRuns[f].push_back(frameError(*changed));
+    }
+    gpu.setSun(*scenes.before->sun);
+  }
+  auto meanOverRuns = [](const std::vector<std::vector<ErrorMetrics>>& byFrame) {
+    std::vector<ErrorMetrics> mean;
+    for (const std::vector<ErrorMetrics>& runs : byFrame) mean.push_back(meanMetrics(runs));
+    return mean;
+  };
+  return {meanMetrics(settledRuns), meanOverRuns(afterRuns), meanOverRuns(freshRuns)};
+}
+
+void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
+                      ShaderLibrary& shaders, ReferenceCache& references, std::vector<Row>& rows,
+                      std::ostringstream& md) {
+  const LightChange& lc = *spec.lightChange;
+  LightChangeScenes scenes = loadLightChangeScenes(spec, device, registry, shaders, references);
+  GpuScene gpu(device, scenes.before);
   md << "\n## Light change: " << lc.scene << " to " << lc.to << "\n\nEach configuration trains "
      << spec.trainFrames << " frames under " << lc.scene << "'s sun; then the sun moves to "
      << lc.to << "'s, the geometry and camera stay, and each of the next " << lc.frames
@@ -357,65 +431,21 @@ void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
         "settled relMSE | relMSE after 1 | 2 | 4 | 8 | 16 | recovered after (frames) | a fresh "
         "start settles after | settled FLIP | FLIP after 1 |\n"
         "|---|---|---|---|---|---|---|---|---|---|---|\n";
-  auto frameError = [&](Graph& graph) {
-    return parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics")));
-  };
-  auto meanOverRuns = [](const std::vector<std::vector<ErrorMetrics>>& byFrame) {
-    std::vector<ErrorMetrics> mean;
-    for (const std::vector<ErrorMetrics>& runs : byFrame) mean.push_back(meanMetrics(runs));
-    return mean;
-  };
   for (const Config& config : spec.configs) {
-    std::vector<ErrorMetrics> settledRuns;
-    // [frame][run]: after the change, and a fresh start's training under the new light.
-    std::vector<std::vector<ErrorMetrics>> afterRuns(lc.frames), freshRuns(spec.trainFrames);
-    for (uint32_t run = 0; run < lc.runs; ++run) {
-      GraphOptions runOptions = options;
-      runOptions.seed = run;
-      // The level to recover to: trained under the new light from the start.
-      gpu.setSun(*after.sun);
-      {
-        Graph graph(device, registry, shaders, benchGraph(config, registry, reference), runOptions);
-        for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
-        graph.reset();
-        for (uint32_t f = 0; f < spec.trainFrames; ++f) {
-          graph.execute();
-          freshRuns[f].push_back(frameError(graph));
-        }
-        std::vector<ErrorMetrics> frames;
-        for (uint32_t f = 0; f < lc.settledFrames; ++f) {
-          graph.execute();
-          frames.push_back(frameError(graph));
-        }
-        settledRuns.push_back(medianMetrics(frames));
-      }
-      gpu.setSun(*before->sun);
-      Graph graph(device, registry, shaders, benchGraph(config, registry, reference), runOptions);
-      for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
-      graph.reset();
-      for (uint32_t f = 0; f < spec.trainFrames; ++f) graph.execute();
-      gpu.setSun(*after.sun);
-      for (uint32_t f = 0; f < lc.frames; ++f) {
-        graph.execute();
-        afterRuns[f].push_back(frameError(graph));
-      }
-      gpu.setSun(*before->sun);
-    }
-    ErrorMetrics settled = meanMetrics(settledRuns);
-    std::vector<ErrorMetrics> frames = meanOverRuns(afterRuns);
+    LightChangeErrors e = measureLightChange(spec, config, scenes, gpu, device, registry, shaders);
     for (uint32_t f = 0; f < lc.frames; ++f)
-      rows.push_back({"light-change", lc.to, config.name, "static", f, 1, 0, 0, frames[f]});
-    auto at = [&](uint32_t n) { return n <= frames.size() ? frames[n - 1].relMse : NAN; };
+      rows.push_back({"light-change", lc.to, config.name, "static", f, 1, 0, 0, e.after[f]});
+    auto at = [&](uint32_t n) { return n <= e.after.size() ? e.after[n - 1].relMse : NAN; };
     char line[512];
     std::snprintf(line, sizeof line,
                   "| %s | %.4g | %.4g | %.4g | %.4g | %.4g | %.4g | %s | %s | %.4f | %.4f |\n",
-                  config.name.c_str(), settled.relMse, at(1), at(2), at(4), at(8), at(16),
-                  framesToRecover(frames, settled.relMse).c_str(),
-                  framesToRecover(meanOverRuns(freshRuns), settled.relMse).c_str(), settled.flip,
-                  frames[0].flip);
+                  config.name.c_str(), e.settled.relMse, at(1), at(2), at(4), at(8), at(16),
+                  framesToRecover(e.after, e.settled.relMse).c_str(),
+                  framesToRecover(e.fresh, e.settled.relMse).c_str(), e.settled.flip,
+                  e.after[0].flip);
     md << line;
     std::fprintf(stderr, "bench-quality: light change / %s: settled relMSE %.4g, after 1 %.4g\n",
-                 config.name.c_str(), settled.relMse, at(1));
+                 config.name.c_str(), e.settled.relMse, at(1));
   }
 }
 
