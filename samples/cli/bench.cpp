@@ -14,11 +14,12 @@
 #include <thread>
 
 #include "commands.h"
+#include "guidegraph/bvh.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
-#include "guidegraph/image_io.h"
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/graph.h"
+#include "guidegraph/image_io.h"
 #include "guidegraph/registry.h"
 #include "guidegraph/resource.h"
 #include "guidegraph/shader.h"
@@ -384,9 +385,11 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
     if (peer) exportPeerScene(*scene, peerDir);
     GpuScene gpu(device, scene);
     RayRates r = measureRays(device, *shaders, gpu, 320, 180, options.frames);
-    rays << "| " << name << " | " << scene->triangleCount() << " | " << gpu.bvhBuildSeconds() * 1e3
-         << " | " << r.cameraRaysPerSecond * 1e-6 << " | " << r.incoherentRaysPerSecond * 1e-6
-         << " |\n";
+    // With ray queries the GpuScene builds no BVH; the column still says what one costs.
+    double bvhSeconds =
+        gpu.usesRayQuery() ? buildBvh(*scene).stats.buildSeconds : gpu.bvhBuildSeconds();
+    rays << "| " << name << " | " << scene->triangleCount() << " | " << bvhSeconds * 1e3 << " | "
+         << r.cameraRaysPerSecond * 1e-6 << " | " << r.incoherentRaysPerSecond * 1e-6 << " |\n";
     if (otherTracing) {
       GpuScene otherGpu(*otherTracing, scene);
       RayRates o = measureRays(*otherTracing, *shaders, otherGpu, 320, 180, options.frames);
@@ -397,7 +400,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
       std::snprintf(row, sizeof row, "| %s | %zu | %.3f | %.3f | %.3f | %.3f | %.1f | %.1f |\n",
                     name.c_str(), scene->triangleCount(), bvh.cameraRaysPerSecond * 1e-6,
                     bvh.incoherentRaysPerSecond * 1e-6, query.cameraRaysPerSecond * 1e-6,
-                    query.incoherentRaysPerSecond * 1e-6, gpu.bvhBuildSeconds() * 1e3, asMs * 1e3);
+                    query.incoherentRaysPerSecond * 1e-6, bvhSeconds * 1e3, asMs * 1e3);
       tracing << row;
     }
     {
@@ -429,14 +432,13 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
       };
       frames << "| " << name << " | " << size << " | " << t.frameMs << " | " << pass("gbuffer")
              << " | " << pass("trace") << " | " << pass("tonemap") << " |\n";
-      csv << name << "," << scene->triangleCount() << "," << gpu.bvhBuildSeconds() * 1e3 << ","
-          << size << "," << t.frameMs << "," << pass("gbuffer") << "," << pass("trace") << ","
-          << pass("tonemap") << "," << r.cameraRaysPerSecond * 1e-6 << ","
-          << r.incoherentRaysPerSecond * 1e-6 << "\n";
+      csv << name << "," << scene->triangleCount() << "," << bvhSeconds * 1e3 << "," << size << ","
+          << t.frameMs << "," << pass("gbuffer") << "," << pass("trace") << "," << pass("tonemap")
+          << "," << r.cameraRaysPerSecond * 1e-6 << "," << r.incoherentRaysPerSecond * 1e-6 << "\n";
       std::fprintf(stderr, "bench: %s %s: %.1f ms/frame\n", name.c_str(), size.c_str(), t.frameMs);
       peerRows.push_back({name, size, scene->triangleCount(), w, h, t.frameMs, pass("trace"), 0, 0,
                           r.cameraRaysPerSecond, r.incoherentRaysPerSecond});
-      peerRows.back().bvhBuildMs = gpu.bvhBuildSeconds() * 1e3;
+      peerRows.back().bvhBuildMs = bvhSeconds * 1e3;
       peerRows.back().oursCpuMs = t.cpuMs;
       if (peer) {
         PeerResult result = runMitsubaPeer(peerDir, name, size, maxBounces, rouletteDepth, options);

@@ -71,7 +71,8 @@ GpuScene::GpuScene(Device& device, std::shared_ptr<const Scene> scene,
   const Scene& s = *scene_;
   if (s.triangleCount() == 0) throw Error(s.sourcePath.string() + ": the scene has no triangles");
   features_ = detectFeatures(s);
-  bvh_ = buildBvh(s);
+  // With ray queries the driver builds its own structure: the BVH would be built for nothing.
+  if (!device.usesRayQuery()) bvh_ = buildBvh(s);
 
   VkSamplerCreateInfo samplerInfo{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
   samplerInfo.magFilter = VK_FILTER_LINEAR;

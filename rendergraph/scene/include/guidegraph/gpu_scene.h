@@ -52,11 +52,12 @@ class GpuScene : public SceneResources {
   Camera camera() const override { return scene_->camera; }
   uint32_t triangleCount() const override { return uint32_t(scene_->triangleCount()); }
   Bounds3 bounds() const override { return scene_->bounds; }
+  // The storage-buffer BVH the shaders walk; empty (no nodes, build time 0) with ray queries,
+  // where the driver's acceleration structure replaces it.
   const Bvh& bvh() const { return bvh_; }
   double bvhBuildSeconds() const { return bvh_.stats.buildSeconds; }
   // Whether shaders trace with ray queries (Device::usesRayQuery(): the SCENE_RAY_QUERY define
-  // and the `sceneAccel` acceleration structure) rather than walking the BVH's buffers. The
-  // BVH is built either way (the CPU reference traversal and the benches use it).
+  // and the `sceneAccel` acceleration structure) rather than walking the BVH's buffers.
   bool usesRayQuery() const { return accelerationStructure_ != nullptr; }
   // Wall-clock seconds the driver took to build the acceleration structures (0 without).
   double accelerationStructureBuildSeconds() const;
