@@ -9,6 +9,7 @@ add_executable(guidegraph_tests
   history_test.cpp
   shader_library_test.cpp
   plugin_test.cpp
+  bench_specs_test.cpp
   passes_test.cpp
   image_io_test.cpp
   params_test.cpp

@@ -20,9 +20,9 @@
 #include "common/all_passes.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
-#include "guidegraph/image_io.h"
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/graph.h"
+#include "guidegraph/image_io.h"
 #include "guidegraph/registry.h"
 #include "guidegraph/resource.h"
 
@@ -182,6 +182,21 @@ double medianOf(std::vector<double> v) {
 }
 
 }  // namespace
+
+void checkCeilingSpec(const std::filesystem::path& specFile, PassRegistry& registry) {
+  CeilingSpec spec = loadCeilingSpec(specFile);
+  for (size_t i = 0; i < spec.configs.size(); ++i) {
+    const CeilingConfig& config = spec.configs[i];
+    try {
+      GraphDesc desc = GraphDesc::load(std::filesystem::path(graphsDir()) / config.graph);
+      applyParams(desc, config.params, registry);
+      checkPassParams(desc, registry);
+    } catch (const Error& e) {
+      throw Error(specFile.string() + ": configs[" + std::to_string(i) + "] (" + config.name +
+                  "): " + e.what());
+    }
+  }
+}
 
 int benchCeiling(const CommonOptions& common, const std::string& specFile,
                  const std::string& outDir) {

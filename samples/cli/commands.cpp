@@ -114,6 +114,14 @@ void applyParams(GraphDesc& desc, const std::vector<std::string>& params, PassRe
   }
 }
 
+void checkPassParams(const GraphDesc& desc, PassRegistry& registry) {
+  for (const GraphDesc::Pass& pass : desc.passes) {
+    if (!registry.find(pass.type) && !registry.tryLoadPluginFor(pass.type))
+      throw Error(pass.path + ".type: no pass type '" + pass.type + "'");
+    registry.create(pass.type, pass.name, pass.params, pass.path + ".params");
+  }
+}
+
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());

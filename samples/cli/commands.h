@@ -57,6 +57,9 @@ int reportValidation(const Device& device);
 
 // Applies "pass.name=value" overrides, typed by each pass's parameter schema.
 void applyParams(GraphDesc& desc, const std::vector<std::string>& params, PassRegistry& registry);
+// Every pass of `desc` is a known type and its params fit the type's schema (what compiling the
+// graph would check first; no device needed). Throws Error "<pass path>.params.<param>: ...".
+void checkPassParams(const GraphDesc& desc, PassRegistry& registry);
 
 // "WxH" with both in [1, 16384]; errors start with `what` (the option or field).
 std::pair<uint32_t, uint32_t> parseSize(const std::string& text,
@@ -75,10 +78,16 @@ inline bool isBenchPass(const std::string& name) {
 
 int benchQuality(const CommonOptions& common, const std::string& specFile,
                  const std::string& outDir);
+// Checks a bench-quality spec without running it: its fields, that its scenes and graphs
+// exist, and that every configuration's parameters name real passes and parameters with
+// valid values. Throws Error naming the spec and the field.
+void checkQualitySpec(const std::filesystem::path& spec, PassRegistry& registry);
 // `guidegraph bench-ceiling SPEC.json`: per scene, the variance each guiding model could remove
 // at best (fitted to uniform probe samples) against what the online training reaches.
 int benchCeiling(const CommonOptions& common, const std::string& specFile,
                  const std::string& outDir);
+// The same check for a bench-ceiling spec.
+void checkCeilingSpec(const std::filesystem::path& spec, PassRegistry& registry);
 
 struct BenchOptions {
   std::string scenes = "cornell-box,sponza,sponza-glossy,shaderball,sliver-room";

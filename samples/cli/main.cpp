@@ -159,7 +159,8 @@ int main(int argc, char** argv) {
   addCommon(ceilingCmd);
   ceilingCmd->add_option("spec", ceilingSpec, "ceiling spec JSON (samples/bench/ceiling.json)")
       ->required();
-  ceilingCmd->add_option("--out", ceilingOut, "folder for NAME.md and NAME.csv (NAME: the spec's name)");
+  ceilingCmd->add_option("--out", ceilingOut,
+                         "folder for NAME.md and NAME.csv (NAME: the spec's name)");
 
   FlickerOptions flicker;
   CLI::App* flickerCmd = app.add_subcommand(

@@ -756,6 +756,31 @@ void writeCsvAndPlots(std::ostream& md, const Spec& spec, const std::vector<Row>
 
 }  // namespace
 
+void checkQualitySpec(const std::filesystem::path& specFile, PassRegistry& registry) {
+  Spec spec = loadSpec(specFile);
+  std::string f = specFile.string();
+  std::vector<std::pair<std::string, std::string>> scenes;  // (field, name)
+  for (size_t i = 0; i < spec.scenes.size(); ++i)
+    scenes.emplace_back("scenes[" + std::to_string(i) + "]", spec.scenes[i]);
+  if (spec.lightChange) {
+    scenes.emplace_back("lightChange.scene", spec.lightChange->scene);
+    scenes.emplace_back("lightChange.to", spec.lightChange->to);
+  }
+  for (const auto& [field, name] : scenes) {
+    if (!std::filesystem::exists(sceneFileOf(name)))
+      throw Error(f + ": " + field + ": no scene '" + name + "' (looked for " +
+                  sceneFileOf(name).lexically_normal().string() + ")");
+  }
+  for (size_t i = 0; i < spec.configs.size(); ++i) {
+    const Config& config = spec.configs[i];
+    try {
+      checkPassParams(benchGraph(config, registry, "reference.exr"), registry);
+    } catch (const Error& e) {
+      throw Error(f + ": configs[" + std::to_string(i) + "] (" + config.name + "): " + e.what());
+    }
+  }
+}
+
 int benchQuality(const CommonOptions& common, const std::string& specFile,
                  const std::string& outDir) {
   Spec spec = loadSpec(specFile);
