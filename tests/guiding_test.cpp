@@ -279,6 +279,31 @@ TEST_F(GuidedGraph, FirstFrameEqualsTheUnguidedFrame) {
   }
 }
 
+// The world cells' cap at glossy vertices (trace.worldGlossyMaxWeight) acts wherever the BRDF
+// is glossy: on the Glossy Sponza every surface is (roughness 0.15), so at 0 the world guide
+// never samples and its frames are the unguided tracer's bit for bit; at the default cap the
+// trained cells are used and the frames differ.
+TEST_F(GuidedGraph, WorldGlossyCapActsAtEveryGlossyVertex) {
+  GpuScene scene(device, providedScene("sponza-glossy"));
+  auto pt = build(scene, shippedGraph("pt", {}), 24, 16);
+  auto closed =
+      build(scene,
+            shippedGraph("pg_world", {},
+                         {{"trace", "guiding", false}, {"trace", "worldGlossyMaxWeight", 0.0}}),
+            24, 16);
+  auto open = build(scene, shippedGraph("pg_world", {}, {{"trace", "guiding", false}}), 24, 16);
+  bool differs = false;
+  for (int f = 0; f < 6; ++f) {
+    pt->execute();
+    closed->execute();
+    open->execute();
+    std::vector<float> unguided = readTexture(device, pt->texture("trace.color"));
+    EXPECT_EQ(readTexture(device, closed->texture("trace.color")), unguided) << "frame " << f;
+    differs = differs || readTexture(device, open->texture("trace.color")) != unguided;
+  }
+  EXPECT_TRUE(differs) << "the world guide never sampled a glossy vertex at the default cap";
+}
+
 // A static camera keeps every pixel's history: after 12 frames k has counted every frame (the
 // stepwise rule of pg.json) or reached kMax (the paper's rule) wherever there is geometry that
 // received light, and pi stays within its bounds (pg.json caps it at 0.75).
