@@ -1,6 +1,8 @@
 // The world-space guide (WorldGuide + GuidedPathTrace's worldGuiding): its cells fed crafted
 // samples (empty and dark cells, one huge sample, non-finite input, more keys than slots),
 // and the shipped graphs/pg_world.json trained on a scene (cells in use, finite, in range).
+#include "common/world_guide.h"
+
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -32,7 +34,9 @@ struct Sample {
   float normal;  // octahedral, packSnorm2x16
   float direction, weight, brdfPdf, sourcePdf;
 };
-static_assert(sizeof(Header) == 64 && sizeof(Cell) == 48 && sizeof(Sample) == 32);
+// The passes size their buffers from the same constants (common/world_guide.h).
+static_assert(sizeof(Header) == kWorldHeaderBytes && sizeof(Cell) == kWorldCellBytes &&
+              sizeof(Sample) == kWorldSampleBytes);
 
 float packOctahedral(glm::vec3 n) {
   n /= std::abs(n.x) + std::abs(n.y) + std::abs(n.z);
