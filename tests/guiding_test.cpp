@@ -6,7 +6,9 @@
 #include <cmath>
 #include <fstream>
 #include <glm/glm.hpp>
+#include <map>
 #include <random>
+#include <set>
 
 #include "guidegraph/gpu_scene.h"
 #include "guidegraph/resource.h"
@@ -276,6 +278,43 @@ TEST_F(GuidedGraph, FirstFrameEqualsTheUnguidedFrame) {
     }
     EXPECT_NE(readTexture(device, pt->texture("trace.color")),
               readTexture(device, pg->texture("trace.color")));
+  }
+}
+
+// Amortised training (train.interval 2): each 8x8 tile trains in every other frame, the tiles
+// staggered, and keeps its state otherwise; so after 5 frames every lit pixel has k = 3 or 2
+// (tiles of both phases, one k per tile), where every frame's training gives k = 5; the kept
+// states stay finite.
+TEST_F(GuidedGraph, AmortisedTrainingTrainsEachTileInTurn) {
+  GpuScene scene(device, providedScene("cornell-box"));
+  constexpr uint32_t kSize = 32;
+  for (int interval : {1, 2}) {
+    SCOPED_TRACE("interval " + std::to_string(interval));
+    auto pg = build(scene,
+                    shippedGraph("pg", {"train.mixtureState", "gbuffer.posW"},
+                                 {{"train", "interval", interval}}),
+                    kSize, kSize);
+    for (int f = 0; f < 5; ++f) pg->execute();
+    std::vector<float> state = readTexture(device, pg->texture("train.mixtureState"));
+    std::vector<float> pos = readTexture(device, pg->texture("gbuffer.posW"));
+    std::map<uint32_t, std::set<float>> kByTile;
+    for (uint32_t y = 0; y < kSize; ++y) {
+      for (uint32_t x = 0; x < kSize; ++x) {
+        size_t i = size_t(y) * kSize + x;
+        ASSERT_TRUE(std::isfinite(state[4 * i + 1]) && std::isfinite(state[4 * i + 3]));
+        if (pos[4 * i + 3] == 0.0f) continue;
+        kByTile[(y / 8) * (kSize / 8) + x / 8].insert(state[4 * i + 2]);
+      }
+    }
+    std::set<float> ks;
+    for (const auto& [tile, k] : kByTile) {
+      EXPECT_EQ(k.size(), 1u) << "tile " << tile << " trained in part";
+      ks.insert(k.begin(), k.end());
+    }
+    if (interval == 1)
+      EXPECT_EQ(ks, (std::set<float>{5.0f}));
+    else
+      EXPECT_EQ(ks, (std::set<float>{2.0f, 3.0f}));
   }
 }
 

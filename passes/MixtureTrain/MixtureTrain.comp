@@ -46,6 +46,7 @@ layout(push_constant) uniform Constants {
   float glossyRoughness;  // below it the material's BRDF is peaked...
   float glossyMaxWeight;  // ...and pi stays below this
   uint rule;              // the schema's choice: 0 the paper's alpha = 0.7^k blend, 1 stepwise EM
+  uint interval;          // each tile trains in one frame of this many (1: every frame)
   GUIDING_TRAINING_CONSTANTS  // the stepwise rule's (guiding.glsl)
 } pc;
 
@@ -77,13 +78,37 @@ void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
   }
 }
 
+// Amortised training (interval > 1): a tile trains in one frame of `interval`, the tiles
+// staggered so each frame trains about 1/interval of them, and otherwise passes its
+// reprojected state on. Whole workgroups skip, so no SIMD lane or GPU wave idles beside one
+// that trains.
+bool tileTrainsThisFrame() {
+  if (pc.interval <= 1u) return true;
+  uvec2 tile = gl_WorkGroupID.xy;
+  return (tile.x + 3u * tile.y + frameData.frameInfo.z) % pc.interval == 0u;
+}
+
 void main() {
   ivec2 size = ivec2(frameData.frameInfo.xy);
+  ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
+  if (!tileTrainsThisFrame()) {  // uniform in the workgroup: before the barrier is allowed
+    if (any(greaterThanEqual(pixel, size))) return;
+    GuidingState kept[GUIDING_LOBES];
+    bool keptFinite = true;
+    for (int j = 0; j < GUIDING_LOBES; ++j) {
+      kept[j] = GuidingState(imageLoad(moments, GUIDING_TEXEL(pixel, j)),
+                             imageLoad(state, GUIDING_TEXEL(pixel, j)));
+      keptFinite = keptFinite && guidingStateFinite(kept[j]);
+    }
+    if (!keptFinite)
+      for (int j = 0; j < GUIDING_LOBES; ++j) kept[j] = guidingInitialState();
+    store(pixel, kept);
+    return;
+  }
   ivec2 tileOrigin = ivec2(gl_WorkGroupID.xy) * TILE;
   preload(tileOrigin, size);
   barrier();
 
-  ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
   if (any(greaterThanEqual(pixel, size))) return;
   GuidingState lobes[GUIDING_LOBES];
   bool finite = true;

@@ -39,6 +39,10 @@ class MixtureTrain : public ComputePass {
     s.addChoice("rule", "paper", {"paper", "stepwise"},
                 "paper: blend each frame's EM estimate by 0.7^k (k <= kMax); stepwise: online EM "
                 "on averaged sufficient statistics with step (k+1)^-stepExponent");
+    s.addInt("interval", 1, 1, 8,
+             "amortised training: each 8x8 tile trains in one frame of this many, the tiles "
+             "staggered, and passes its reprojected state on in the others (1: every frame, "
+             "the paper)");
     addStepwiseTrainingParams(s, "stepwise: ", {});
     addGuidingLobesParam(s);
     return s;
