@@ -71,6 +71,17 @@ void preload(ivec2 tileOrigin, ivec2 size) {
   }
 }
 
+// The pixel's reprojected lobes; false when one of them is not finite.
+bool loadLobes(ivec2 pixel, out GuidingState lobes[GUIDING_LOBES]) {
+  bool finite = true;
+  for (int j = 0; j < GUIDING_LOBES; ++j) {
+    lobes[j] = GuidingState(imageLoad(moments, GUIDING_TEXEL(pixel, j)),
+                            imageLoad(state, GUIDING_TEXEL(pixel, j)));
+    finite = finite && guidingStateFinite(lobes[j]);
+  }
+  return finite;
+}
+
 void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
   for (int j = 0; j < GUIDING_LOBES; ++j) {
     imageStore(mixtureMoments, GUIDING_TEXEL(pixel, j), lobes[j].moments);
@@ -94,13 +105,7 @@ void main() {
   if (!tileTrainsThisFrame()) {  // uniform in the workgroup: before the barrier is allowed
     if (any(greaterThanEqual(pixel, size))) return;
     GuidingState kept[GUIDING_LOBES];
-    bool keptFinite = true;
-    for (int j = 0; j < GUIDING_LOBES; ++j) {
-      kept[j] = GuidingState(imageLoad(moments, GUIDING_TEXEL(pixel, j)),
-                             imageLoad(state, GUIDING_TEXEL(pixel, j)));
-      keptFinite = keptFinite && guidingStateFinite(kept[j]);
-    }
-    if (!keptFinite)
+    if (!loadLobes(pixel, kept))
       for (int j = 0; j < GUIDING_LOBES; ++j) kept[j] = guidingInitialState();
     store(pixel, kept);
     return;
@@ -111,12 +116,7 @@ void main() {
 
   if (any(greaterThanEqual(pixel, size))) return;
   GuidingState lobes[GUIDING_LOBES];
-  bool finite = true;
-  for (int j = 0; j < GUIDING_LOBES; ++j) {
-    lobes[j] = GuidingState(imageLoad(moments, GUIDING_TEXEL(pixel, j)),
-                            imageLoad(state, GUIDING_TEXEL(pixel, j)));
-    finite = finite && guidingStateFinite(lobes[j]);
-  }
+  bool finite = loadLobes(pixel, lobes);
   vec4 position = imageLoad(posW, pixel);
   vec4 sr = imageLoad(specRough, pixel);
   // Glass is never guided (GuidedPathTrace.comp): its lobes stay at the initial state, so a
@@ -216,7 +216,7 @@ void main() {
     batched = 1u;
   }
   count = batched;
-  float batchSamples = lit > 0u ? float(batched) * float(arrived) / float(lit) : float(arrived);
+  float batchSamples = guidingBatchSamples(batched, lit, arrived);
   if (pc.rule == 1u) {  // stepwise
     GuidingTraining training = guidingTrainingOf(pc, batchSamples);
     guidingMixtureStep(lobes, squarePoints, weights, brdfPdfs, sourcePdfs, count, training);

@@ -35,8 +35,7 @@ void main() {
     brdfPdfs[j] = uintBitsToFloat(b.z);
     sourcePdfs[j] = uintBitsToFloat(b.w);
   }
-  // The batch's share of the lit samples, scaled to all the samples that arrived.
-  float batchSamples = lit > 0u ? float(count) * float(arrived) / float(lit) : float(arrived);
+  float batchSamples = guidingBatchSamples(count, lit, arrived);
   GuidingTraining t = guidingTrainingOf(pc, batchSamples);
   GuidingState lobes[GUIDING_LOBES];
   lobes[0] = GuidingState(c.moments, c.extra);

@@ -317,6 +317,14 @@ struct GuidingTraining {
                   (c).fitVariance != 0u, (c).varianceWeight != 0u, (c).outlierClamp,      \
                   (c).lightingTest, (c).maxWeight, (c).maxEpochs, (batchSamples))
 
+// GuidingTraining.batchSamples for a batch of `batched` samples drawn from the `lit` of the
+// `arrived` samples that carry light (MixtureTrain's wider windows, WorldGuide's cells): the
+// batch's share of the lit ones, scaled to all that arrived; an all-dark batch (one dark
+// sample, `lit` 0) stands for every sample that arrived.
+float guidingBatchSamples(uint batched, uint lit, uint arrived) {
+  return lit > 0u ? float(batched) * float(arrived) / float(lit) : float(arrived);
+}
+
 const float GUIDING_LIGHTING_MIN_SAMPLES = 3.0;  // effective sample size the test needs
 
 const float GUIDING_MAX_EPOCHS = 65536.0;  // k saturates here (eta is then ~4e-4)
