@@ -269,7 +269,7 @@ TEST(Cli, BenchQualityLightChangeAndAutoCrop) {
   EXPECT_THAT(r.output, HasSubstr("## Light change: glossy-floor to glossy-floor-sun-moved"));
   EXPECT_THAT(r.output, HasSubstr("placed where pg removes the most error of pt"));
   EXPECT_THAT(r.output, HasSubstr("the mean of 2 run(s)"));
-  EXPECT_THAT(r.output, HasSubstr("| a fresh start settles after |"));
+  EXPECT_THAT(r.output, HasSubstr("| a fresh start settles after | excess error (frames) |"));
   EXPECT_THAT(r.output, HasSubstr("| lit pixels 1 spp |"));
   for (const char* file : {"light-glossy-floor-crop.png", "light-light-change.png"})
     EXPECT_TRUE(std::filesystem::exists(dir / "out" / file)) << file;

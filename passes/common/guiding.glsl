@@ -277,12 +277,13 @@ GuidingState guidingEmStep(GuidingState state, vec2 x[GUIDING_MAX_SAMPLES],
 // - maxEpochs: a floor on the step, eta >= (maxEpochs + 1)^-exponent, so a history that keeps
 //   getting samples forgets at a fixed rate and follows lighting that changes (constant-step
 //   stochastic approximation), at the cost of more noise in a static fit;
-// - lightingTest: a lighting-change test (beyond depth and normal rejection): the batch's
-//   target-weighted log-likelihood ratio of the mixture against the BRDF alone,
-//   Λ = Σ w log(p_mix / p_brdf) / Σ w, is near log(1 - π) < 0 when the light no longer comes
-//   from where the lobes are (a moved light, a wrong reprojection) and positive when it does.
-//   Below lightingTest · log(1 - π), with an effective sample size of at least 3 (so one
-//   stray sample cannot trigger it), the lobes restart from this batch.
+// - lightingTest: a lighting-change test (beyond depth and normal rejection): when the batch
+//   estimates that sampling the mixture has more than (1 + lightingTest) times the second
+//   moment of sampling the BRDF alone (guidingLightingChanged), the lobes restart from this
+//   batch. The ratio is at most 1 / (1 - π), so lobes with π below lightingTest /
+//   (1 + lightingTest) are never restarted: they cost little, and a young lobe is not judged
+//   on one batch. No minimum effective sample size: a moved light shows in a batch as one or
+//   two bright samples outside the lobes, and a floor of 3 (tried) kept the test from firing.
 struct GuidingTraining {
   float stepExponent;   // eta_k = (k + 1)^-stepExponent
   float priorStrength;  // 0: no prior
@@ -290,7 +291,7 @@ struct GuidingTraining {
   bool fitVariance;
   bool varianceWeight;
   float outlierClamp;  // 0: off
-  float lightingTest;  // 0: off; else the fraction of log(1 - pi) that fails the batch
+  float lightingTest;  // 0: off; else restart above (1 + this) x the BRDF's second moment
   float maxWeight;     // the largest total pi (at most GUIDING_MAX_WEIGHT)
   float maxEpochs;     // k stops counting here, so eta stays at least (maxEpochs + 1)^-exponent
                        // (0: at GUIDING_MAX_EPOCHS)
@@ -325,8 +326,6 @@ float guidingBatchSamples(uint batched, uint lit, uint arrived) {
   return lit > 0u ? float(batched) * float(arrived) / float(lit) : float(arrived);
 }
 
-const float GUIDING_LIGHTING_MIN_SAMPLES = 3.0;  // effective sample size the test needs
-
 const float GUIDING_MAX_EPOCHS = 65536.0;  // k saturates here (eta is then ~4e-4)
 const float GUIDING_MIN_POSTERIOR = 0.02;
 
@@ -348,10 +347,16 @@ vec2 guidingSecondMomentSlope(float pi, float g[GUIDING_MAX_SAMPLES],
   return slope;
 }
 
-// The lighting test of GuidingTraining.lightingTest on a batch (weights w, already cleaned).
+// The lighting test of GuidingTraining.lightingTest on a batch (weights w, already cleaned;
+// sourcePdfs, the densities the samples were drawn with). The batch's estimate of the second
+// moment E[f^2 / p^2] of one-sample estimates drawn from the mixture, sum w^2 q / p_mix,
+// against drawing from the BRDF alone, sum w^2 q / p_brdf: a history whose lobes the light has
+// left costs up to 1 / (1 - pi) times the BRDF's variance, one that still fits costs less. The
+// ratio asks whether the lobes help, not merely whether they are likely: a likelihood ratio is
+// carried by the few samples still inside a lobe, which a moved light leaves where they were.
 bool guidingLightingChanged(GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_MAX_SAMPLES],
                             float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
-                            uint count, float threshold) {
+                            float sourcePdfs[GUIDING_MAX_SAMPLES], uint count, float threshold) {
   float piTotal = 0.0;
   GuidingLobe fit[GUIDING_LOBES];
   for (uint j = 0u; j < GUIDING_LOBES; ++j) {
@@ -362,24 +367,21 @@ bool guidingLightingChanged(GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_MA
   float scale = 0.0;
   for (uint i = 0u; i < count; ++i) scale = max(scale, w[i]);
   if (!(scale > 0.0)) return false;
-  float total = 0.0, squares = 0.0, ratio = 0.0;
+  float mixtureMoment = 0.0, brdfMoment = 0.0;
   for (uint i = 0u; i < count; ++i) {
-    if (w[i] == 0.0) continue;
-    float ws = w[i] / scale;
+    float q = sourcePdfs[i];
+    if (w[i] == 0.0 || !(q > 0.0) || !isFiniteFloat(q)) continue;
     float b = max(brdfPdfs[i], 0.0);
+    if (!(b > 0.0)) return false;  // only the lobes reach it: they are not what failed
+    float ws = w[i] / scale;
     float g = 0.0;
     for (uint j = 0u; j < GUIDING_LOBES; ++j)
       g += max(lobes[j].extra.y, 0.0) * gaussianSquarePdf(fit[j], x[i]) * INV_TWO_PI;
     float mixture = g + (1.0 - piTotal) * b;
-    // The ratio is at least 1 - pi where the BRDF can produce the direction; bounded for the
-    // rare direction it cannot.
-    float r = b > 0.0 ? clamp(mixture / b, 1e-3, 1e3) : 1e3;
-    total += ws;
-    squares += ws * ws;
-    ratio += ws * log(r);
+    mixtureMoment += ws * ws * (q / mixture);
+    brdfMoment += ws * ws * (q / b);
   }
-  if (!(total > 0.0) || total * total < GUIDING_LIGHTING_MIN_SAMPLES * squares) return false;
-  return ratio / total < threshold * log(1.0 - piTotal);
+  return brdfMoment > 0.0 && mixtureMoment > (1.0 + threshold) * brdfMoment;
 }
 
 // k (epochs trained), kept in every lobe's layer alike; lobe 0's is read.
@@ -478,7 +480,7 @@ void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_
   float eta = untrained ? 1.0 : pow(k + 1.0, -t.stepExponent);
   float nextK = untrained ? 0.0 : min(k + 1.0, kLimit);
   if (!untrained && t.lightingTest > 0.0 && scale > 0.0 &&
-      guidingLightingChanged(lobes, x, w, brdfPdfs, count, t.lightingTest)) {
+      guidingLightingChanged(lobes, x, w, brdfPdfs, sourcePdfs, count, t.lightingTest)) {
     untrained = true;  // restart: this batch seeds the lobes, as for a new history
   }
   if (!(scale > 0.0)) {

@@ -32,10 +32,10 @@ inline void addStepwiseTrainingParams(ParamSchema& s, const std::string& docPref
             docPrefix + "choose pi by a Newton step on the batch's second moment, not EM");
   s.addFloat("outlierClamp", d.outlierClamp, 0.0, 1e6,
              docPrefix + "cap each training weight at this many mean weights (0: off)");
-  s.addFloat("lightingTest", d.lightingTest, 0.0, 1.0,
+  s.addFloat("lightingTest", d.lightingTest, 0.0, 4.0,
              docPrefix +
-                 "restart the lobes when the batch's weighted log-likelihood ratio against the "
-                 "BRDF falls below this fraction of log(1 - pi): the light moved (0: off)");
+                 "restart the lobes when the batch estimates that sampling them costs more than "
+                 "(1 + this) x the variance of sampling the BRDF alone: the light moved (0: off)");
   s.addFloat("maxWeight", d.maxWeight, 0.05, 0.95,
              docPrefix + "the largest total mixing weight pi of the lobes (the BRDF keeps 1 - pi)");
   s.addFloat("maxEpochs", d.maxEpochs, 0.0, 65536.0,

@@ -318,6 +318,15 @@ std::string framesToRecover(const std::vector<ErrorMetrics>& after, double settl
   return "> " + std::to_string(after.size() - 3);
 }
 
+// The error a change costs until the end of the measured frames, in frames' worth of the
+// settled error: sum of (relMSE / settled - 1) over the frames after it. Steadier than
+// framesToRecover, whose 10% band a heavy-tailed curve crosses by chance.
+double excessError(const std::vector<ErrorMetrics>& after, double settled) {
+  double excess = 0;
+  for (const ErrorMetrics& e : after) excess += e.relMse / settled - 1.0;
+  return excess;
+}
+
 // What the light-change bench needs of both scenes: the one trained under, the one changed to
 // (the same glTF, another sun) and the latter's reference.
 struct LightChangeScenes {
@@ -423,26 +432,30 @@ void benchLightChange(const Spec& spec, Device& device, PassRegistry& registry,
      << lc.settledFrames << " frames of a run trained under the new sun from the start; "
      << "*recovered after* is the first frame from which four frames' mean relMSE is within "
         "10% of it; *a fresh start settles after* applies the same rule to that run's training "
-        "frames from an empty history: the floor for any recovery that restarts. Every figure is "
-        "the mean of "
+        "frames from an empty history: the floor for any recovery that restarts; *excess error* "
+        "is what the change cost over all "
+     << lc.frames
+     << " frames, in frames' worth of the settled relMSE (the sum of relMSE / settled - 1), "
+        "the steadier figure. Every figure is the mean of "
      << lc.runs
      << " run(s) with different seeds, frame by frame (one 1-spp frame's relMSE is "
         "heavy-tailed: a single run's curve crosses the 10% band by chance).\n\n| config | "
         "settled relMSE | relMSE after 1 | 2 | 4 | 8 | 16 | recovered after (frames) | a fresh "
-        "start settles after | settled FLIP | FLIP after 1 |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "start settles after | excess error (frames) | settled FLIP | FLIP after 1 |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const Config& config : spec.configs) {
     LightChangeErrors e = measureLightChange(spec, config, scenes, gpu, device, registry, shaders);
     for (uint32_t f = 0; f < lc.frames; ++f)
       rows.push_back({"light-change", lc.to, config.name, "static", f, 1, 0, 0, e.after[f]});
     auto at = [&](uint32_t n) { return n <= e.after.size() ? e.after[n - 1].relMse : NAN; };
     char line[512];
-    std::snprintf(line, sizeof line,
-                  "| %s | %.4g | %.4g | %.4g | %.4g | %.4g | %.4g | %s | %s | %.4f | %.4f |\n",
-                  config.name.c_str(), e.settled.relMse, at(1), at(2), at(4), at(8), at(16),
-                  framesToRecover(e.after, e.settled.relMse).c_str(),
-                  framesToRecover(e.fresh, e.settled.relMse).c_str(), e.settled.flip,
-                  e.after[0].flip);
+    std::snprintf(
+        line, sizeof line,
+        "| %s | %.4g | %.4g | %.4g | %.4g | %.4g | %.4g | %s | %s | %.1f | %.4f | %.4f |\n",
+        config.name.c_str(), e.settled.relMse, at(1), at(2), at(4), at(8), at(16),
+        framesToRecover(e.after, e.settled.relMse).c_str(),
+        framesToRecover(e.fresh, e.settled.relMse).c_str(), excessError(e.after, e.settled.relMse),
+        e.settled.flip, e.after[0].flip);
     md << line;
     std::fprintf(stderr, "bench-quality: light change / %s: settled relMSE %.4g, after 1 %.4g\n",
                  config.name.c_str(), e.settled.relMse, at(1));

@@ -515,6 +515,22 @@ def glossy_floor_sun_moved(out):
     return 0
 
 
+def glossy_floor_sun_swung(out):
+    """The glossy floor with the sun swung 38 degrees toward +Z (the same glTF): its patch
+    lands about two metres along the wall, at the edge of the view, so most pixels' stale
+    guides point at a wall that is now dark. The light-change bench's hard case, where
+    depth/normal reprojection keeps a lobe that no longer sees any light."""
+    with open(os.path.join(out, 'glossy-floor.scene.json')) as f:
+        doc = json.load(f)
+    doc['description'] = ('Glossy floor with the sun swung (generated): glossy-floor.scene.json '
+                          'with the sun 38 degrees further round, so its patch moves two metres '
+                          'along the wall and the old patch goes dark while the geometry stays '
+                          '(the hard light-change case of bench-quality).')
+    doc['sun']['direction'] = [r6(c) for c in normalize([1.0, 0.9, 1.2])]
+    write_description(os.path.join(out, 'glossy-floor-sun-swung.scene.json'), doc)
+    return 0
+
+
 # --- the sliver stress scene -----------------------------------------------------------------
 
 
@@ -720,6 +736,7 @@ def main():
     for name, make in (('ajar-door', ajar_door), ('cornell-indirect', cornell_indirect),
                        ('glossy-floor', glossy_floor),
                        ('glossy-floor-sun-moved', glossy_floor_sun_moved),
+                       ('glossy-floor-sun-swung', glossy_floor_sun_swung),
                        ('sliver-room', sliver_room)):
         print('%s: %d triangles' % (name, make(args.out)))
 
