@@ -5,6 +5,10 @@
 #include <array>
 #include <cstdio>
 #include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "guidegraph/image_io.h"
 #include "test_common.h"
@@ -276,8 +280,24 @@ TEST(Cli, BenchQualityLightChangeAndAutoCrop) {
   std::ifstream csv(dir / "out" / "light.csv");
   std::string line;
   int changes = 0;
-  while (std::getline(csv, line)) changes += line.rfind("light-change,", 0) == 0;
+  // The mean of one scored frame is that frame: the warm-up and training frames are not in it.
+  std::map<std::string, std::string> relMseOf;  // "frame,pg" / "accumulated,pg": column 10
+  while (std::getline(csv, line)) {
+    changes += line.rfind("light-change,", 0) == 0;
+    std::vector<std::string> cells;
+    std::stringstream cellStream(line);
+    for (std::string cell; std::getline(cellStream, cell, ',');) cells.push_back(cell);
+    if (cells.size() == 12 && cells[1] == "glossy-floor" && cells[4] == "0")
+      relMseOf[cells[0] + "," + cells[2]] = cells[10];
+  }
   EXPECT_EQ(changes, 2 * 4);
+  for (const char* config : {"pt", "pg"}) {
+    ASSERT_TRUE(relMseOf.count(std::string("frame,") + config)) << config;
+    EXPECT_NEAR(std::stod(relMseOf[std::string("accumulated,") + config]),
+                std::stod(relMseOf[std::string("frame,") + config]),
+                1e-4 * std::stod(relMseOf[std::string("frame,") + config]))
+        << config;
+  }
 
   std::ofstream(dir / "nosun.json")
       << R"({"name": "nosun", "size": [16, 8], "referenceSpp": 4, "scenes": [],
@@ -289,8 +309,7 @@ TEST(Cli, BenchQualityLightChangeAndAutoCrop) {
   EXPECT_EQ(bad.code, 1);
   EXPECT_THAT(bad.output, HasSubstr("need a sun"));
 
-  std::ofstream(dir / "noruns.json")
-      << R"({"name": "noruns", "size": [16, 8], "scenes": [],
+  std::ofstream(dir / "noruns.json") << R"({"name": "noruns", "size": [16, 8], "scenes": [],
       "configs": [{"name": "pt", "graph": "pt.json"}],
       "lightChange": {"scene": "glossy-floor", "to": "glossy-floor-sun-moved", "runs": 0}})";
   CommandResult noRuns =

@@ -550,9 +550,14 @@ Summary runStaticCamera(const SceneRun& run, const Config& config,
   const std::string& sceneName = run.sceneName;
   Graph graph(device, run.registry, run.shaders, benchGraph(config, run.registry, reference),
               run.graphOptions());
+  // The mean starts at the first scored frame: warm-up and training frames are not samples of
+  // the trained configuration, and they would give every configuration trainFrames samples
+  // for free, which equal time would not count.
+  graph.setParam("benchAccumulate", "enabled", false);
   for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
   graph.reset();
   for (uint32_t f = 0; f < spec.trainFrames; ++f) graph.execute();
+  graph.setParam("benchAccumulate", "enabled", true);
   Summary summary{.config = config.name};
   std::vector<double> frameMs;
   std::map<std::string, std::vector<double>> passMs;
