@@ -275,6 +275,17 @@ TEST(Cli, BenchQualityLightChangeAndAutoCrop) {
   EXPECT_THAT(r.output, HasSubstr("the mean of 2 run(s)"));
   EXPECT_THAT(r.output, HasSubstr("| a fresh start settles after | excess error (frames) |"));
   EXPECT_THAT(r.output, HasSubstr("| lit pixels 1 spp |"));
+  // Equal time: the fastest configuration (pt) spends all its scored frames (2).
+  size_t table = r.output.find("| config | frame ms |");
+  ASSERT_NE(table, std::string::npos);
+  size_t ptRow = r.output.find("\n| pt | ", table);
+  ASSERT_NE(ptRow, std::string::npos);
+  std::vector<std::string> ptCells;
+  std::stringstream rowStream(
+      r.output.substr(ptRow + 1, r.output.find('\n', ptRow + 1) - ptRow - 1));
+  for (std::string cell; std::getline(rowStream, cell, '|');) ptCells.push_back(cell);
+  ASSERT_GT(ptCells.size(), 10u);
+  EXPECT_EQ(ptCells[10], " 2 ") << "spp at equal time";
   for (const char* file : {"light-glossy-floor-crop.png", "light-light-change.png"})
     EXPECT_TRUE(std::filesystem::exists(dir / "out" / file)) << file;
   std::ifstream csv(dir / "out" / "light.csv");

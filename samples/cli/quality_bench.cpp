@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -627,10 +628,11 @@ void writeSceneTable(std::ostream& md, const SceneRun& run, const std::vector<Su
                      bool moving) {
   const Spec& spec = run.spec;
   const std::string& sceneName = run.sceneName;
-  // Equal time: the budget is the slowest configuration's frame; each gets the frames it
-  // can afford in that time (at most the frames measured).
-  double budget = 0;
-  for (const Summary& s : summaries) budget = std::max(budget, s.frameMs);
+  // Equal time: the budget is the longest time every configuration can fill with its scored
+  // frames (`frames` frames of the fastest); each gets the frames it can afford in it. A budget
+  // of one frame of the slowest would leave one or two frames to each, and rounding decide.
+  double budget = std::numeric_limits<double>::infinity();
+  for (const Summary& s : summaries) budget = std::min(budget, s.frameMs * spec.frames);
   // Ratios against the first configuration (>1: this one has less error).
   const Summary& first = summaries.front();
   md << "\n## " << sceneName << "\n\n| config | frame ms | passes (ms) | FLIP 1 spp | "
@@ -642,7 +644,8 @@ void writeSceneTable(std::ostream& md, const SceneRun& run, const std::vector<Su
   char line[512];
   for (const Summary& s : summaries) {
     uint32_t k =
-        std::clamp(uint32_t(std::floor(budget / std::max(s.frameMs, 1e-9))), 1u, spec.frames);
+        std::clamp(uint32_t(std::floor(budget / std::max(s.frameMs, 1e-9) * (1.0 + 1e-9))), 1u,
+                   spec.frames);  // (1 + 1e-9): the fastest's own frames, not one fewer
     std::string passes;
     for (const auto& [p, ms] : s.passMs) {
       char item[96];
