@@ -499,36 +499,37 @@ def glossy_floor(out):
     return tris
 
 
-def glossy_floor_sun_moved(out):
-    """The glossy floor with the sun turned 21 degrees toward +Z (the same glTF): its
-    patch lands about a metre further along the wall, the floor reflects it elsewhere, and the
-    geometry is unchanged, so reprojection by depth and normals keeps every pixel's stale
-    guide. The light-change bench switches to it after training on glossy-floor."""
+def glossy_floor_with_sun(out, name, direction, description):
+    """glossy-floor.scene.json with another sun (the same glTF, camera and path), written as
+    NAME.scene.json: the light-change bench trains under glossy-floor, then switches to it."""
     with open(os.path.join(out, 'glossy-floor.scene.json')) as f:
         doc = json.load(f)
-    doc['description'] = ('Glossy floor with the sun moved (generated): glossy-floor.scene.json '
-                          'with the sun 21 degrees further round, so its patch and the '
-                          'reflection of it move while the geometry stays (the light-change '
-                          'case of bench-quality).')
-    doc['sun']['direction'] = [r6(c) for c in normalize([1.0, 0.9, 0.6])]
-    write_description(os.path.join(out, 'glossy-floor-sun-moved.scene.json'), doc)
+    doc['description'] = description
+    doc['sun']['direction'] = [r6(c) for c in normalize(direction)]
+    write_description(os.path.join(out, name + '.scene.json'), doc)
     return 0
+
+
+def glossy_floor_sun_moved(out):
+    """The sun turned 21 degrees toward +Z: its patch lands about a metre further along the
+    wall and the floor reflects it elsewhere, while reprojection by depth and normals keeps
+    every pixel's stale guide."""
+    return glossy_floor_with_sun(
+        out, 'glossy-floor-sun-moved', [1.0, 0.9, 0.6],
+        'Glossy floor with the sun moved (generated): glossy-floor.scene.json with the sun 21 '
+        'degrees further round, so its patch and the reflection of it move while the geometry '
+        'stays (the light-change case of bench-quality).')
 
 
 def glossy_floor_sun_swung(out):
-    """The glossy floor with the sun swung 38 degrees toward +Z (the same glTF): its patch
-    lands about two metres along the wall, at the edge of the view, so most pixels' stale
-    guides point at a wall that is now dark. The light-change bench's hard case, where
-    depth/normal reprojection keeps a lobe that no longer sees any light."""
-    with open(os.path.join(out, 'glossy-floor.scene.json')) as f:
-        doc = json.load(f)
-    doc['description'] = ('Glossy floor with the sun swung (generated): glossy-floor.scene.json '
-                          'with the sun 38 degrees further round, so its patch moves two metres '
-                          'along the wall and the old patch goes dark while the geometry stays '
-                          '(the hard light-change case of bench-quality).')
-    doc['sun']['direction'] = [r6(c) for c in normalize([1.0, 0.9, 1.2])]
-    write_description(os.path.join(out, 'glossy-floor-sun-swung.scene.json'), doc)
-    return 0
+    """The sun swung 38 degrees toward +Z: its patch lands about two metres along the wall, at
+    the edge of the view, so most pixels' stale guides point at a wall that is now dark (the
+    light-change bench's hard case)."""
+    return glossy_floor_with_sun(
+        out, 'glossy-floor-sun-swung', [1.0, 0.9, 1.2],
+        'Glossy floor with the sun swung (generated): glossy-floor.scene.json with the sun 38 '
+        'degrees further round, so its patch moves two metres along the wall and the old patch '
+        'goes dark while the geometry stays (the hard light-change case of bench-quality).')
 
 
 # --- the sliver stress scene -----------------------------------------------------------------
