@@ -2,6 +2,7 @@
 // one-line reasons.
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <fstream>
@@ -275,17 +276,21 @@ TEST(Cli, BenchQualityLightChangeAndAutoCrop) {
   EXPECT_THAT(r.output, HasSubstr("the mean of 2 run(s)"));
   EXPECT_THAT(r.output, HasSubstr("| a fresh start settles after | excess error (frames) |"));
   EXPECT_THAT(r.output, HasSubstr("| lit pixels 1 spp |"));
-  // Equal time: the fastest configuration (pt) spends all its scored frames (2).
+  // Equal time: the fastest configuration (pt or pg: at 16x8 their times are close) spends all
+  // its scored frames (2), the other no more.
   size_t table = r.output.find("| config | frame ms |");
   ASSERT_NE(table, std::string::npos);
-  size_t ptRow = r.output.find("\n| pt | ", table);
-  ASSERT_NE(ptRow, std::string::npos);
-  std::vector<std::string> ptCells;
-  std::stringstream rowStream(
-      r.output.substr(ptRow + 1, r.output.find('\n', ptRow + 1) - ptRow - 1));
-  for (std::string cell; std::getline(rowStream, cell, '|');) ptCells.push_back(cell);
-  ASSERT_GT(ptCells.size(), 10u);
-  EXPECT_EQ(ptCells[10], " 2 ") << "spp at equal time";
+  std::vector<int> equalTimeSpp;
+  for (const char* config : {"\n| pt | ", "\n| pg | "}) {
+    size_t row = r.output.find(config, table);
+    ASSERT_NE(row, std::string::npos) << config;
+    std::vector<std::string> cells;
+    std::stringstream rowStream(r.output.substr(row + 1, r.output.find('\n', row + 1) - row - 1));
+    for (std::string cell; std::getline(rowStream, cell, '|');) cells.push_back(cell);
+    ASSERT_GT(cells.size(), 10u);
+    equalTimeSpp.push_back(std::stoi(cells[10]));  // spp at equal time
+  }
+  EXPECT_EQ(std::max(equalTimeSpp[0], equalTimeSpp[1]), 2);
   for (const char* file : {"light-glossy-floor-crop.png", "light-light-change.png"})
     EXPECT_TRUE(std::filesystem::exists(dir / "out" / file)) << file;
   std::ifstream csv(dir / "out" / "light.csv");
