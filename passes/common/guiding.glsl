@@ -347,8 +347,8 @@ vec2 guidingSecondMomentSlope(float pi, float g[GUIDING_MAX_SAMPLES],
   return slope;
 }
 
-// The lighting test of GuidingTraining.lightingTest on a batch (weights w, already cleaned;
-// sourcePdfs, the densities the samples were drawn with). The batch's estimate of the second
+// The lighting test of GuidingTraining.lightingTest on a batch (weights w, already cleaned,
+// and their largest, scale > 0; sourcePdfs, the densities the samples were drawn with). The batch's estimate of the second
 // moment E[f^2 / p^2] of one-sample estimates drawn from the mixture, sum w^2 q / p_mix,
 // against drawing from the BRDF alone, sum w^2 q / p_brdf: a history whose lobes the light has
 // left costs up to 1 / (1 - pi) times the BRDF's variance, one that still fits costs less. The
@@ -356,7 +356,8 @@ vec2 guidingSecondMomentSlope(float pi, float g[GUIDING_MAX_SAMPLES],
 // carried by the few samples still inside a lobe, which a moved light leaves where they were.
 bool guidingLightingChanged(GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_MAX_SAMPLES],
                             float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
-                            float sourcePdfs[GUIDING_MAX_SAMPLES], uint count, float threshold) {
+                            float sourcePdfs[GUIDING_MAX_SAMPLES], uint count, float scale,
+                            float threshold) {
   float piTotal = 0.0;
   GuidingLobe fit[GUIDING_LOBES];
   for (uint j = 0u; j < GUIDING_LOBES; ++j) {
@@ -364,9 +365,6 @@ bool guidingLightingChanged(GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_MA
     piTotal += max(lobes[j].extra.y, 0.0);
   }
   piTotal = min(piTotal, GUIDING_MAX_WEIGHT);
-  float scale = 0.0;
-  for (uint i = 0u; i < count; ++i) scale = max(scale, w[i]);
-  if (!(scale > 0.0)) return false;
   float mixtureMoment = 0.0, brdfMoment = 0.0;
   for (uint i = 0u; i < count; ++i) {
     float q = sourcePdfs[i];
@@ -480,7 +478,7 @@ void guidingMixtureStep(inout GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_
   float eta = untrained ? 1.0 : pow(k + 1.0, -t.stepExponent);
   float nextK = untrained ? 0.0 : min(k + 1.0, kLimit);
   if (!untrained && t.lightingTest > 0.0 && scale > 0.0 &&
-      guidingLightingChanged(lobes, x, w, brdfPdfs, sourcePdfs, count, t.lightingTest)) {
+      guidingLightingChanged(lobes, x, w, brdfPdfs, sourcePdfs, count, scale, t.lightingTest)) {
     untrained = true;  // restart: this batch seeds the lobes, as for a new history
   }
   if (!(scale > 0.0)) {
