@@ -318,6 +318,32 @@ TEST_F(GuidedGraph, AmortisedTrainingTrainsEachTileInTurn) {
   }
 }
 
+// MixtureTrain reads the window from shared memory (GPUs) or straight from the VPL buffer (CPU
+// devices): the same samples in the same order, so the same trained state bit for bit, here
+// at a size whose tiles overhang the image (the windows of edge pixels leave it), for the
+// default 7x7 window and the paper's 5x5.
+TEST_F(GuidedGraph, SharedAndDirectWindowReadsTrainAlike) {
+  GpuScene scene(device, providedScene("glossy-floor"));  // geometry up to every edge
+  for (int window : {5, 7}) {
+    SCOPED_TRACE("window " + std::to_string(window));
+    std::vector<float> trained[2];
+    const char* preloads[2] = {"shared", "direct"};
+    for (int i = 0; i < 2; ++i) {
+      auto pg =
+          build(scene,
+                shippedGraph("pg", {"train.mixtureMoments", "train.mixtureState"},
+                             {{"train", "preload", preloads[i]}, {"train", "window", window}}),
+                27, 21);
+      for (int f = 0; f < 4; ++f) pg->execute();
+      trained[i] = readTexture(device, pg->texture("train.mixtureMoments"));
+      std::vector<float> state = readTexture(device, pg->texture("train.mixtureState"));
+      trained[i].insert(trained[i].end(), state.begin(), state.end());
+    }
+    EXPECT_EQ(trained[0], trained[1]);
+    EXPECT_NE(std::count(trained[1].begin(), trained[1].end(), 0.0f), ptrdiff_t(trained[1].size()));
+  }
+}
+
 // The world cells' cap at glossy vertices (trace.worldGlossyMaxWeight) acts wherever the BRDF
 // is glossy: on the Glossy Sponza every surface is (roughness 0.15), so at 0 the world guide
 // never samples and its frames are the unguided tracer's bit for bit; at the default cap the

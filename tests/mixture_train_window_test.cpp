@@ -43,7 +43,8 @@ HostBuffer* TrainInputs::source = nullptr;
 const char* kGraph = R"({
   "passes": {
     "in": { "type": "TrainInputs" },
-    "train": { "type": "MixtureTrain", "params": { "fixedSamples": 25, "window": WINDOW } }
+    "train": { "type": "MixtureTrain", "params": { "fixedSamples": 25, "window": WINDOW,
+                                                 "preload": "PRELOAD" } }
   },
   "edges": [
     ["in.posW", "train.posW"], ["in.normW", "train.normW"], ["in.baseColor", "train.baseColor"],
@@ -66,21 +67,26 @@ class MixtureTrainWindow : public GraphTest {
     GraphTest::SetUp();
     registry.add<TrainInputs>("TrainInputs", "MixtureTrain inputs written by the test");
   }
-  void checkEachOffsetIsRead(int window);
+  void checkEachOffsetIsRead(int window, const std::string& preload);
 };
 
+// Both ways of reading the window: preloaded into shared memory and read straight from the
+// buffer.
 TEST_F(MixtureTrainWindow, EachOffsetOfTheWindowIsReadOnce) {
-  for (int window : {5, 7}) {
-    SCOPED_TRACE("window " + std::to_string(window));
-    checkEachOffsetIsRead(window);
+  for (const char* preload : {"shared", "direct"}) {
+    for (int window : {5, 7}) {
+      SCOPED_TRACE("window " + std::to_string(window) + ", preload " + preload);
+      checkEachOffsetIsRead(window, preload);
+    }
   }
 }
 
-void MixtureTrainWindow::checkEachOffsetIsRead(int window) {
+void MixtureTrainWindow::checkEachOffsetIsRead(int window, const std::string& preload) {
   HostBuffer vpls(device, size_t(kSize) * kSize * kVplFloats * 4, "test.vpl");
   TrainInputs::source = &vpls;
   std::string json = kGraph;
   json.replace(json.find("WINDOW"), 6, std::to_string(window));
+  json.replace(json.find("PRELOAD"), 7, preload);
   auto graph = makeGraph(json, kSize, kSize, "train.json");
   // A diffuse plane z = 0 facing +z, every pixel 0.1 apart; the lobe starts untrained.
   const size_t texels = size_t(kSize) * kSize;

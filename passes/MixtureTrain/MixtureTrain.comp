@@ -1,6 +1,6 @@
 #version 460
 // One online-EM step per pixel (the paper's training pass). A workgroup preloads the VPLs of
-// its tile and an apron into shared memory; each pixel then trains on its own VPL and N - 1
+// its tile and an apron into shared memory (on GPUs: see MIXTURE_PRELOAD); each pixel trains on its own VPL and N - 1
 // others from its 5x5 window, N = (1 - min(k / kMax, 1)) * 15 + 5, or (window 7 or 9, beyond
 // the paper) on up to 25 of its wider window's VPLs that carry light. A neighbour's VPL is
 // re-targeted: the direction from this pixel's x to its hit y, weighted by this pixel's target
@@ -50,6 +50,12 @@ layout(push_constant) uniform Constants {
   GUIDING_TRAINING_CONSTANTS  // the stepwise rule's (guiding.glsl)
 } pc;
 
+// The window's VPLs are read either from shared memory, preloaded once per workgroup (the
+// paper's; MIXTURE_PRELOAD, what GPUs want), or straight from the VPL buffer and posW (what
+// CPU devices want: lavapipe runs a workgroup's barrier as coroutine switches, and its
+// "shared" memory is the same cache as the buffer). Both give the same samples in the same
+// order, so the same result (MixtureTrain.preload).
+#ifdef MIXTURE_PRELOAD
 // The tile plus apron: hit, pdfs, radiance, flags and the position the VPL was generated at.
 shared vec4 sharedHit[SPAN * SPAN];       // y (or direction when escaped), w: BRDF pdf
 shared vec4 sharedRadiance[SPAN * SPAN];  // Li, w: flags
@@ -70,6 +76,31 @@ void preload(ivec2 tileOrigin, ivec2 size) {
     sharedSource[i] = imageLoad(posW, p).xyz;
   }
 }
+
+uint windowSlot(ivec2 pixel, ivec2 offset, ivec2 size) {
+  ivec2 local = ivec2(gl_LocalInvocationID.xy) + APRON + offset;
+  return uint(local.y * SPAN + local.x);
+}
+vec4 windowRadiance(uint slot) { return sharedRadiance[slot]; }
+vec4 windowHit(uint slot) { return sharedHit[slot]; }
+vec4 windowNormal(uint slot) { return sharedNormal[slot]; }
+vec3 windowSource(uint slot, ivec2 size) { return sharedSource[slot]; }
+#else
+const uint kOutsideImage = 0xffffffffu;
+uint windowSlot(ivec2 pixel, ivec2 offset, ivec2 size) {
+  ivec2 p = pixel + offset;
+  if (any(lessThan(p, ivec2(0))) || any(greaterThanEqual(p, size))) return kOutsideImage;
+  return uint(p.y) * uint(size.x) + uint(p.x);
+}
+vec4 windowRadiance(uint slot) {
+  return slot == kOutsideImage ? vec4(0.0) : vpl.v[slot].radianceFlags;  // flags 0: skipped
+}
+vec4 windowHit(uint slot) { return vpl.v[slot].positionPdf; }
+vec4 windowNormal(uint slot) { return vpl.v[slot].normalPdf; }
+vec3 windowSource(uint slot, ivec2 size) {
+  return imageLoad(posW, ivec2(slot % uint(size.x), slot / uint(size.x))).xyz;
+}
+#endif
 
 // The pixel's reprojected lobes; false when one of them is not finite.
 bool loadLobes(ivec2 pixel, out GuidingState lobes[GUIDING_LOBES]) {
@@ -110,9 +141,10 @@ void main() {
     store(pixel, kept);
     return;
   }
-  ivec2 tileOrigin = ivec2(gl_WorkGroupID.xy) * TILE;
-  preload(tileOrigin, size);
+#ifdef MIXTURE_PRELOAD
+  preload(ivec2(gl_WorkGroupID.xy) * TILE, size);
   barrier();
+#endif
 
   if (any(greaterThanEqual(pixel, size))) return;
   GuidingState lobes[GUIDING_LOBES];
@@ -168,7 +200,6 @@ void main() {
     brdfPdfs[j] = 0.0;
     sourcePdfs[j] = -1.0;
   }
-  ivec2 local = ivec2(gl_LocalInvocationID.xy) + APRON;
   uint batched = 0u, lit = 0u, arrived = 0u;
   for (uint j = 0u; j < considered; ++j) {
     ivec2 offset = ivec2(0);
@@ -177,12 +208,12 @@ void main() {
       k += k >= uint(NEIGHBOURS / 2) ? 1u : 0u;  // skip the centre of the window
       offset = ivec2(int(k % uint(WINDOW)) - APRON, int(k / uint(WINDOW)) - APRON);
     }
-    uint slot = uint((local.y + offset.y) * SPAN + local.x + offset.x);
-    vec4 radianceFlags = sharedRadiance[slot];
+    uint slot = windowSlot(pixel, offset, size);
+    vec4 radianceFlags = windowRadiance(slot);
     uint flags = floatBitsToUint(radianceFlags.w);
     if ((flags & required) != required) continue;
-    vec4 hit = sharedHit[slot];
-    vec4 normalPdf = sharedNormal[slot];
+    vec4 hit = windowHit(slot);
+    vec4 normalPdf = windowNormal(slot);
     float sourcePdf = pc.allSamples != 0u ? normalPdf.w : hit.w;
     vec3 direction;
     float pdf;
@@ -195,7 +226,7 @@ void main() {
       if (!(d2 > 0.0)) continue;
       direction = toHit * inversesqrt(d2);
       pdf = j == 0u ? sourcePdf
-                    : retargetedPdf(sourcePdf, sharedSource[slot], x, hit.xyz, normalPdf.xyz);
+                    : retargetedPdf(sourcePdf, windowSource(slot, size), x, hit.xyz, normalPdf.xyz);
     }
     vec3 wiLocal = transpose(frame) * direction;
     if (!(wiLocal.z > 0.0) || !(pdf > 0.0)) continue;
@@ -203,10 +234,12 @@ void main() {
     if (!(luminance(radianceFlags.rgb) > 0.0)) continue;  // dark: counted, not batched
     ++lit;
     if (batched >= GUIDING_MAX_SAMPLES) continue;
-    float target = luminance(radianceFlags.rgb * brdfEvalCos(m, woLocal, wiLocal));
-    weights[batched] = target / pdf;
+    vec3 diffuse, specular;
+    float brdfPdfValue;
+    brdfEvaluate(m, woLocal, wiLocal, diffuse, specular, brdfPdfValue);
+    weights[batched] = luminance(radianceFlags.rgb * (diffuse + specular)) / pdf;
     squarePoints[batched] = hemisphereToSquareEqualArea(wiLocal);
-    brdfPdfs[batched] = brdfPdf(m, woLocal, wiLocal);
+    brdfPdfs[batched] = brdfPdfValue;
     sourcePdfs[batched] = pdf;
     ++batched;
   }

@@ -6,6 +6,7 @@
 #include "common/guiding_lobes.h"
 #include "common/guiding_training.h"
 #include "guidegraph/compute_pass.h"
+#include "guidegraph/device.h"
 #include "guidegraph/error.h"
 #include "guidegraph/registry.h"
 
@@ -43,6 +44,11 @@ class MixtureTrain : public ComputePass {
              "amortised training: each 8x8 tile trains in one frame of this many, the tiles "
              "staggered, and passes its reprojected state on in the others (1: every frame, "
              "the paper)");
+    s.addChoice("preload", "auto", {"auto", "shared", "direct"},
+                "shared: the workgroup preloads its tile's window into shared memory (the "
+                "paper's); direct: each pixel reads the VPL buffer itself (the same result); "
+                "auto: direct on CPU devices, where it measured 10-20% faster, else shared")
+        .recompiles = true;
     addStepwiseTrainingParams(s, "stepwise: ", {});
     addGuidingLobesParam(s);
     return s;
@@ -59,7 +65,7 @@ class MixtureTrain : public ComputePass {
     guidingPort(r.addOutput("mixtureState", "trained E[XY], pi, k, mean weight"), params());
   }
 
-  void addDefines(const CompileContext&, ShaderDefines& defines) const override {
+  void addDefines(const CompileContext& context, ShaderDefines& defines) const override {
     if (guidingLobes(params()) > 1 && params().getString("rule") == "paper")
       throw Error("MixtureTrain: lobes > 1 needs rule \"stepwise\" (the paper's rule has one)");
     int window = params().getInt("window");
@@ -67,6 +73,9 @@ class MixtureTrain : public ComputePass {
       throw Error("MixtureTrain.window: expected 5, 7 or 9, got " + std::to_string(window));
     defines.insert_or_assign("MIXTURE_WINDOW_RADIUS", std::to_string((window - 1) / 2));
     defineGuidingLobes(defines, params());
+    std::string preload = params().getString("preload");
+    if (preload == "shared" || (preload == "auto" && !context.device.isSoftware()))
+      defines.insert_or_assign("MIXTURE_PRELOAD", "1");
   }
 };
 
