@@ -177,7 +177,16 @@ TEST(CliErrors, FlagValuesAreNamedWithWhatWasExpected) {
   EXPECT_EQ(unknown.code, 2);
   EXPECT_THAT(unknown.output, HasSubstr("unknown command 'frobnicate' (commands: render,"));
 
-  for (const CommandResult* r : {&maxFrames, &nan, &out, &device})
+  // bench's guided rows are checked before any scene loads.
+  CommandResult guidedParam = runCli("bench --scenes cornell-box --guided pg.json:train.bogus=1");
+  EXPECT_EQ(guidedParam.code, 1);
+  EXPECT_THAT(guidedParam.output, HasSubstr("--guided 'pg.json:train.bogus=1': "));
+  EXPECT_THAT(guidedParam.output, HasSubstr("bogus: unknown parameter"));
+  CommandResult guidedFile = runCli("bench --scenes cornell-box --guided ../pt.json");
+  EXPECT_EQ(guidedFile.code, 1);
+  EXPECT_THAT(guidedFile.output, HasSubstr("--guided '../pt.json': expected a file in graphs/"));
+
+  for (const CommandResult* r : {&maxFrames, &nan, &out, &device, &guidedParam, &guidedFile})
     EXPECT_EQ(std::count(r->output.begin(), r->output.end(), '\n'), 1) << r->output;
 }
 

@@ -320,7 +320,23 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   loadPlugins(registry, common);
   auto shaders = ShaderLibrary::createDefault();
   GraphDesc graph = GraphDesc::load(graphsDir() + "/pt.json");
-  GraphDesc guided = GraphDesc::load(graphsDir() + "/pg.json");
+  // Each guided row's graph, its overrides applied (checked before any scene loads).
+  std::vector<std::pair<std::string, GraphDesc>> guidedGraphs;
+  for (const std::string& spec : options.guiding ? options.guided : std::vector<std::string>{}) {
+    size_t colon = spec.find(':');
+    std::string file = spec.substr(0, colon);
+    if (file.empty() || file.find('/') != std::string::npos)
+      throw Error("--guided '" + spec + "': expected a file in graphs/, such as pg.json");
+    try {
+      GraphDesc desc = GraphDesc::load(graphsDir() + "/" + file);
+      if (colon != std::string::npos)
+        applyParams(desc, splitList(spec.substr(colon + 1)), registry);
+      checkPassParams(desc, registry);
+      guidedGraphs.emplace_back(spec, std::move(desc));
+    } catch (const Error& e) {
+      throw Error("--guided '" + spec + "': " + e.what());
+    }
+  }
   std::vector<std::string> sizes = splitList(options.sizes);
   const bool peer = !options.peer.empty();
   if (peer && options.peer != "mitsuba")
@@ -348,11 +364,11 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   csv << "scene,triangles,bvh_build_ms,size,frame_ms,gbuffer_ms,trace_ms,tonemap_ms,camera_mrays_s,"
          "incoherent_mrays_s\n";
   std::ostringstream frames, rays, permutations, guiding;
-  guiding << "| scene | size | pt frame ms | pg frame ms | PG/PT | pg trace ms | reproject ms | "
-             "train ms | pt trace ms |\n|---|---|---|---|---|---|---|---|---|\n";
+  guiding << "| scene | size | guided graph | pt frame ms | pg frame ms | PG/PT | pg trace ms | "
+             "reproject ms | train ms | pt trace ms |\n|---|---|---|---|---|---|---|---|---|---|\n";
   std::ostringstream guidingCsv;
   guidingCsv
-      << "scene,size,pt_frame_ms,pg_frame_ms,pg_trace_ms,reproject_ms,train_ms,pt_trace_ms\n";
+      << "scene,size,graph,pt_frame_ms,pg_frame_ms,pg_trace_ms,reproject_ms,train_ms,pt_trace_ms\n";
   frames << "| scene | size | frame ms | gbuffer ms | trace ms | tonemap ms "
             "|\n|---|---|---|---|---|---|\n";
   rays << "| scene | triangles | BVH build ms | camera Mrays/s | incoherent Mrays/s "
@@ -424,12 +440,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
       auto [w, h] = parseSize(size, "--sizes");
       FrameTiming t = measureGraph(device, registry, *shaders, gpu, graph, w, h, options.warmup,
                                    options.frames);
-      auto pass = [&](const std::string& n) {
-        for (auto& [p, ms] : t.passMs) {
-          if (p == n) return ms;
-        }
-        return 0.0;
-      };
+      auto pass = [&](const std::string& n) { return t.pass(n); };
       frames << "| " << name << " | " << size << " | " << t.frameMs << " | " << pass("gbuffer")
              << " | " << pass("trace") << " | " << pass("tonemap") << " |\n";
       csv << name << "," << scene->triangleCount() << "," << bvhSeconds * 1e3 << "," << size << ","
@@ -456,28 +467,23 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
                      row.oursSamples() / row.peerSamples(options.peerSpp));
         lastPeer = result;
       }
-      if (options.guiding) {
+      for (const auto& [label, guided] : guidedGraphs) {
         // The guided twin in the same run, timed once its mixtures have trained (16 frames),
         // since how often the lobe is sampled changes the trace's cost.
         FrameTiming g = measureGraph(device, registry, *shaders, gpu, guided, w, h,
                                      options.warmup + 16, options.frames);
-        auto gpass = [&](const std::string& n) {
-          for (auto& [p, ms] : g.passMs) {
-            if (p == n) return ms;
-          }
-          return 0.0;
-        };
-        char row[256];
+        char row[512];
         std::snprintf(row, sizeof row,
-                      "| %s | %s | %.2f | %.2f | %.3f | %.2f | %.2f | %.2f | %.2f |\n",
-                      name.c_str(), size.c_str(), t.frameMs, g.frameMs, g.frameMs / t.frameMs,
-                      gpass("trace"), gpass("reproject"), gpass("train"), pass("trace"));
+                      "| %s | %s | `%s` | %.2f | %.2f | %.3f | %.2f | %.2f | %.2f | %.2f |\n",
+                      name.c_str(), size.c_str(), label.c_str(), t.frameMs, g.frameMs,
+                      g.frameMs / t.frameMs, g.pass("trace"), g.pass("reproject"), g.pass("train"),
+                      pass("trace"));
         guiding << row;
-        guidingCsv << name << "," << size << "," << t.frameMs << "," << g.frameMs << ","
-                   << gpass("trace") << "," << gpass("reproject") << "," << gpass("train") << ","
-                   << pass("trace") << "\n";
-        std::fprintf(stderr, "bench: %s %s guided: %.1f ms/frame\n", name.c_str(), size.c_str(),
-                     g.frameMs);
+        guidingCsv << name << "," << size << ",\"" << label << "\"," << t.frameMs << ","
+                   << g.frameMs << "," << g.pass("trace") << "," << g.pass("reproject") << ","
+                   << g.pass("train") << "," << pass("trace") << "\n";
+        std::fprintf(stderr, "bench: %s %s %s: %.1f ms/frame\n", name.c_str(), size.c_str(),
+                     label.c_str(), g.frameMs);
       }
     }
     if (peer) std::filesystem::remove_all(peerDir.parent_path());
@@ -523,19 +529,20 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
      << primary.str() << "\n## Frame time per pass\n\n"
      << frames.str();
   if (!permutations.str().empty()) {
-    md << "\n## Shader permutations (Cornell box, 320x180)\n\nThe trace shader compiled with only "
+    md << "\n## Shader permutations (Cornell box, 320x180)\n\nThe trace shader compiled with "
+          "only "
           "the effects the scene has, against every effect compiled in; compile time is glslang "
           "+ driver pipeline creation without the SPIR-V cache.\n\n"
        << "| build | feature defines | compile ms | trace ms |\n|---|---|---|---|\n"
        << permutations.str();
   }
   if (options.guiding) {
-    md << "\n## Guiding overhead\n\n`graphs/pg.json` against its unguided twin `graphs/pt.json` "
-          "in the same run, the guided graph timed after 16 training frames. PG/PT is the frame "
-          "time ratio.\n\n"
+    md << "\n## Guiding overhead\n\nEach guided graph (a file in `graphs/`, with the overrides "
+          "after its colon) against its unguided twin `graphs/pt.json` in the same run, the "
+          "guided graph timed after 16 training frames. PG/PT is the frame time ratio.\n\n"
        << guiding.str();
   }
-  if (options.guiding) writeFileAtomically(out.string() + "-guiding.csv", guidingCsv.str());
+  if (!guidedGraphs.empty()) writeFileAtomically(out.string() + "-guiding.csv", guidingCsv.str());
   std::string report = md.str();
   if (size_t at = report.find("@LOAD_AT_END@"); at != std::string::npos)
     report.replace(at, 13, loadAverage());

@@ -96,7 +96,10 @@ struct BenchOptions {
   int warmup = 2;
   int frames = 5;
   std::string out = "docs/results/pt-performance";
-  bool guiding = true;  // also time graphs/pg.json against graphs/pt.json
+  bool guiding = true;  // also time guided graphs against graphs/pt.json
+  // The guided graphs timed against pt.json, a row each: a file in graphs/, optionally with
+  // overrides, "pg.json:train.rule=paper,train.window=5".
+  std::vector<std::string> guided = {"pg.json"};
   // "mitsuba": also time Mitsuba 3 on each scene and size (scripts/mitsuba_peer.py) and write
   // the comparison report (docs/results/performance.md unless --out is given).
   std::string peer;

@@ -117,7 +117,13 @@ int main(int argc, char** argv) {
   benchCmd->add_option("--out", bench.out,
                        "output path without extension (.md, .csv; default "
                        "docs/results/pt-performance, with --peer docs/results/performance)");
-  benchCmd->add_flag("!--no-guiding", bench.guiding, "skip timing graphs/pg.json against pt.json");
+  benchCmd->add_flag("!--no-guiding", bench.guiding, "skip timing guided graphs against pt.json");
+  benchCmd
+      ->add_option("--guided", bench.guided,
+                   "guided graphs to time against pt.json, a row each: a file in graphs/, "
+                   "optionally with overrides (pg.json:train.rule=paper,train.window=5); "
+                   "repeatable")
+      ->capture_default_str();
   benchCmd
       ->add_option("--peer", bench.peer,
                    "also render each scene with a peer renderer (mitsuba: Mitsuba 3 from .venv) "
