@@ -45,5 +45,32 @@ TEST(CoreHeaders, GraphAndPassIncludeOnlyCoreHeaders) {
   }
 }
 
+// A merge left half done: no source or document keeps git's conflict markers (built here so
+// that this file holds none).
+TEST(Repository, NoFileKeepsMergeConflictMarkers) {
+  const std::string ours = std::string(7, '<') + " ", theirs = std::string(7, '>') + " ",
+                    middle = std::string(7, '=');
+  const std::filesystem::path root(GUIDEGRAPH_TEST_SOURCE_DIR);
+  const std::set<std::string> extensions = {".md",   ".h",  ".cpp", ".glsl", ".comp", ".vert",
+                                            ".frag", ".py", ".sh",  ".json", ".txt",  ".cmake"};
+  int files = 0;
+  for (const char* folder : {"docs", "graphs", "passes", "rendergraph", "samples", "scripts",
+                             "tests", ".ci"}) {
+    for (const auto& entry : std::filesystem::recursive_directory_iterator(root / folder)) {
+      if (!entry.is_regular_file() || !extensions.count(entry.path().extension().string()))
+        continue;
+      ++files;
+      std::ifstream in(entry.path());
+      int number = 0;
+      for (std::string line; std::getline(in, line);) {
+        ++number;
+        EXPECT_FALSE(line.rfind(ours, 0) == 0 || line.rfind(theirs, 0) == 0 || line == middle)
+            << entry.path().string() << ":" << number << ": " << line;
+      }
+    }
+  }
+  EXPECT_GT(files, 100);
+}
+
 }  // namespace
 }  // namespace guidegraph::test

@@ -50,9 +50,14 @@ vec2 textureUv(Material m, int slot, vec2 uv) {
 }
 
 // One 4-wide node (guidegraph/bvh.h): component i of each vector belongs to child i.
+// guidegraph::BvhCompressedNode (bvh.h): child boxes as bytes, steps of a power of two from
+// the node's lower corner.
 struct BvhNode {
-  vec4 minX, maxX, minY, maxY, minZ, maxZ;
-  uvec4 child;  // empty (~0u), an interior node's index, or a leaf: count << 28 | first
+  vec3 origin;
+  uint scaleExponents;  // the float exponent fields of the steps along x, y, z
+  uvec4 child;          // empty (~0u), an interior node's index, or a leaf: count << 28 | first
+  uvec4 quantizedXY;    // byte i: child i's lower x, upper x, lower y, upper y
+  uvec4 quantizedZ;     // byte i: child i's lower z, upper z
 };
 
 struct BvhTriangle {

@@ -104,14 +104,24 @@ bool traceScene(vec3 origin, vec3 direction, float tMax, bool anyHit, out Hit hi
       }
     } else {
       BvhNode n = bvhNode(current);
+      // The four child boxes decoded as the CPU reference does: the step times the byte is
+      // exact, and rounding the sum to nearest keeps the box around the exact one.
+      vec3 step = uintBitsToFloat((uvec3(n.scaleExponents) >> uvec3(0u, 8u, 16u) & 0xffu) << 23);
+      const uvec4 bytes = uvec4(0u, 8u, 16u, 24u);
+      vec4 minX = n.origin.x + vec4(uvec4(n.quantizedXY.x) >> bytes & 0xffu) * step.x;
+      vec4 maxX = n.origin.x + vec4(uvec4(n.quantizedXY.y) >> bytes & 0xffu) * step.x;
+      vec4 minY = n.origin.y + vec4(uvec4(n.quantizedXY.z) >> bytes & 0xffu) * step.y;
+      vec4 maxY = n.origin.y + vec4(uvec4(n.quantizedXY.w) >> bytes & 0xffu) * step.y;
+      vec4 minZ = n.origin.z + vec4(uvec4(n.quantizedZ.x) >> bytes & 0xffu) * step.z;
+      vec4 maxZ = n.origin.z + vec4(uvec4(n.quantizedZ.y) >> bytes & 0xffu) * step.z;
       // All four slab tests at once; far distances padded so rounding never culls a flat box
       // around an axis-aligned wall.
-      vec4 x0 = (n.minX - ray.origin.x) * ray.invDirection.x;
-      vec4 x1 = (n.maxX - ray.origin.x) * ray.invDirection.x;
-      vec4 y0 = (n.minY - ray.origin.y) * ray.invDirection.y;
-      vec4 y1 = (n.maxY - ray.origin.y) * ray.invDirection.y;
-      vec4 z0 = (n.minZ - ray.origin.z) * ray.invDirection.z;
-      vec4 z1 = (n.maxZ - ray.origin.z) * ray.invDirection.z;
+      vec4 x0 = (minX - ray.origin.x) * ray.invDirection.x;
+      vec4 x1 = (maxX - ray.origin.x) * ray.invDirection.x;
+      vec4 y0 = (minY - ray.origin.y) * ray.invDirection.y;
+      vec4 y1 = (maxY - ray.origin.y) * ray.invDirection.y;
+      vec4 z0 = (minZ - ray.origin.z) * ray.invDirection.z;
+      vec4 z1 = (maxZ - ray.origin.z) * ray.invDirection.z;
       vec4 enter = max(max(min(x0, x1), min(y0, y1)), max(min(z0, z1), vec4(0.0)));
       vec4 leave = min(min(max(x0, x1), max(y0, y1)), min(max(z0, z1), vec4(hit.t))) * 1.0000004;
       uvec4 inside = uvec4(lessThanEqual(enter, leave)) & uvec4(notEqual(n.child, uvec4(kBvhEmptyChild)));

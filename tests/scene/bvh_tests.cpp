@@ -264,7 +264,79 @@ TEST(Bvh, RejectsBadInput) {
   EXPECT_THROW(buildBvh(p, ok, options), Error);
 }
 
+// The compressed node traversal reads holds each child's exact box, rounded outwards by less
+// than one step per side, and a step is at most 2 / 255 of the node's extent on its axis
+// (exact where the extent is 0: the flat box around an axis-aligned wall keeps its plane).
+void checkCompressedBoxes(const BvhNode& node) {
+  BvhCompressedNode c = BvhCompressedNode::compress(node);
+  EXPECT_EQ(c.child, node.child);
+  glm::vec3 lower(INFINITY), upper(-INFINITY);
+  for (uint32_t i = 0; i < kBvhWidth; ++i) {
+    if (!node.hasChild(i)) continue;
+    lower = glm::min(lower, node.childMin(i));
+    upper = glm::max(upper, node.childMax(i));
+  }
+  glm::vec3 step = c.step();
+  for (uint32_t i = 0; i < kBvhWidth; ++i) {
+    if (!node.hasChild(i)) continue;
+    for (int a = 0; a < 3; ++a) {
+      SCOPED_TRACE("child " + std::to_string(i) + ", axis " + std::to_string(a));
+      ASSERT_LE(c.childMin(i)[a], node.childMin(i)[a]);
+      ASSERT_GE(c.childMax(i)[a], node.childMax(i)[a]);
+      EXPECT_LT(node.childMin(i)[a] - c.childMin(i)[a], step[a] * 1.001f);
+      EXPECT_LT(c.childMax(i)[a] - node.childMax(i)[a], step[a] * 1.001f);
+      float extent = upper[a] - lower[a];
+      if (extent == 0.0f) {
+        EXPECT_EQ(c.childMin(i)[a], node.childMin(i)[a]);
+        EXPECT_EQ(c.childMax(i)[a], node.childMax(i)[a]);
+      } else {
+        EXPECT_LE(step[a], extent * 2.0f / 255.0f);
+      }
+    }
+  }
+}
+
+TEST(Bvh, CompressedNodesHoldTheExactBoxes) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (int n = 0; n < 2000; ++n) {
+    BvhNode node;
+    // Boxes at every scale, far from the origin and near it, some flat, some children empty.
+    float scale = std::ldexp(1.0f, int(n % 40) - 20), offset = 1000.0f * u(rng);
+    for (uint32_t i = 0; i < kBvhWidth; ++i) {
+      if (n % 7 == 0 && i == 3) continue;
+      glm::vec3 a = glm::vec3(offset) + scale * glm::vec3(u(rng), u(rng), u(rng));
+      glm::vec3 b = glm::vec3(offset) + scale * glm::vec3(u(rng), u(rng), u(rng));
+      if (n % 5 == 0) b.y = a.y;  // a flat wall
+      glm::vec3 lo = glm::min(a, b), hi = glm::max(a, b);
+      node.minX[i] = lo.x, node.minY[i] = lo.y, node.minZ[i] = lo.z;
+      node.maxX[i] = hi.x, node.maxY[i] = hi.y, node.maxZ[i] = hi.z;
+      node.child[i] = i + 1;
+    }
+    if (n % 5 == 0) {  // the wall's plane shared by all children: zero extent on y
+      for (uint32_t i = 0; i < kBvhWidth; ++i) node.minY[i] = node.maxY[i] = offset;
+    }
+    checkCompressedBoxes(node);
+    if (HasFatalFailure()) return;
+  }
+  // And every node of a real tree.
+  GG_REQUIRE_SCENE(path, "shaderball/shaderball.glb");
+  LoadOptions options;
+  options.loadTextures = false;
+  Bvh bvh = buildBvh(loadScene(path, options));
+  ASSERT_EQ(bvh.compressedNodes.size(), bvh.nodes.size());
+  for (const BvhNode& node : bvh.nodes) {
+    checkCompressedBoxes(node);
+    if (HasFatalFailure()) return;
+  }
+}
+
 TEST(Bvh, LayoutIsStd430Compatible) {
+  EXPECT_EQ(sizeof(BvhCompressedNode), 64u);
+  EXPECT_EQ(offsetof(BvhCompressedNode, scaleExponents), 12u);
+  EXPECT_EQ(offsetof(BvhCompressedNode, child), 16u);
+  EXPECT_EQ(offsetof(BvhCompressedNode, quantizedXY), 32u);
+  EXPECT_EQ(offsetof(BvhCompressedNode, quantizedZ), 48u);
   EXPECT_EQ(sizeof(BvhNode), 112u);
   EXPECT_EQ(offsetof(BvhNode, maxX), 16u);
   EXPECT_EQ(offsetof(BvhNode, minY), 32u);

@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <string>
@@ -639,6 +640,85 @@ class Collapser {
   uint32_t width_;
 };
 
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Compressed nodes
+
+namespace {
+
+constexpr int kMinStepExponent = -126;  // the smallest normal float step
+constexpr uint32_t kQuantizedMax = 255;
+
+float stepOf(uint32_t exponentField) {
+  return std::bit_cast<float>(exponentField << 23);
+}
+
+// The smallest power of two step (as a float exponent field) that covers `extent` in 255 steps.
+uint32_t stepExponentField(double extent) {
+  int exponent = kMinStepExponent;
+  if (extent > 0.0) {
+    exponent = std::max(exponent, int(std::ceil(std::log2(extent / kQuantizedMax))));
+    while (std::ldexp(double(kQuantizedMax), exponent) < extent) ++exponent;
+  }
+  return uint32_t(exponent + 127);
+}
+
+}  // namespace
+
+BvhCompressedNode BvhCompressedNode::compress(const BvhNode& node) {
+  BvhCompressedNode c;
+  c.child = node.child;
+  glm::vec3 lower(kInf), upper(-kInf);
+  for (uint32_t i = 0; i < kBvhWidth; ++i) {
+    if (!node.hasChild(i)) continue;
+    lower = glm::min(lower, node.childMin(i));
+    upper = glm::max(upper, node.childMax(i));
+  }
+  if (!(lower.x <= upper.x)) lower = upper = glm::vec3(0.0f);  // no child at all
+  c.origin = lower;
+  uint32_t fields[3];
+  for (int a = 0; a < 3; ++a) {
+    fields[a] = stepExponentField(double(upper[a]) - double(lower[a]));
+    c.scaleExponents |= fields[a] << (8 * a);
+  }
+  for (uint32_t i = 0; i < kBvhWidth; ++i) {
+    uint32_t q[6] = {kQuantizedMax, 0, kQuantizedMax, 0, kQuantizedMax, 0};  // empty
+    if (node.hasChild(i)) {
+      for (int a = 0; a < 3; ++a) {
+        // Exact in double: float differences, a power of two step. Rounded outwards.
+        double step = double(stepOf(fields[a]));
+        double lo = std::floor((double(node.childMin(i)[a]) - double(lower[a])) / step);
+        double hi = std::ceil((double(node.childMax(i)[a]) - double(lower[a])) / step);
+        q[2 * a] = uint32_t(std::clamp(lo, 0.0, double(kQuantizedMax)));
+        q[2 * a + 1] = uint32_t(std::clamp(hi, 0.0, double(kQuantizedMax)));
+      }
+    }
+    for (int k = 0; k < 4; ++k) c.quantizedXY[k] |= q[k] << (8 * i);
+    for (int k = 0; k < 2; ++k) c.quantizedZ[k] |= q[4 + k] << (8 * i);
+  }
+  return c;
+}
+
+glm::vec3 BvhCompressedNode::step() const {
+  return {stepOf(scaleExponents & 0xffu), stepOf((scaleExponents >> 8) & 0xffu),
+          stepOf((scaleExponents >> 16) & 0xffu)};
+}
+
+glm::vec3 BvhCompressedNode::childMin(uint32_t i) const {
+  glm::vec3 q(float((quantizedXY.x >> (8 * i)) & 0xffu), float((quantizedXY.z >> (8 * i)) & 0xffu),
+              float((quantizedZ.x >> (8 * i)) & 0xffu));
+  return origin + q * step();
+}
+
+glm::vec3 BvhCompressedNode::childMax(uint32_t i) const {
+  glm::vec3 q(float((quantizedXY.y >> (8 * i)) & 0xffu), float((quantizedXY.w >> (8 * i)) & 0xffu),
+              float((quantizedZ.y >> (8 * i)) & 0xffu));
+  return origin + q * step();
+}
+
+namespace {
+
 // ---------------------------------------------------------------------------------------------
 // Traversal
 
@@ -656,7 +736,7 @@ struct PreparedRay {
 };
 
 // Entry distance of the ray into child i's box, or +inf when it misses within (tMin, tMax).
-float slabEntry(const PreparedRay& ray, const BvhNode& node, uint32_t i, float tMax) {
+float slabEntry(const PreparedRay& ray, const BvhCompressedNode& node, uint32_t i, float tMax) {
   if (!node.hasChild(i)) return kInf;
   glm::vec3 lo = node.childMin(i), hi = node.childMax(i);
   float tNear = ray.tMin;
@@ -687,7 +767,7 @@ struct StackEntry {
 // tMax (which onLeaf may shrink) are dropped when popped.
 template <typename LeafFn>
 void traverse(const Bvh& bvh, const PreparedRay& pray, const float& tMax, LeafFn&& onLeaf) {
-  if (bvh.nodes.empty()) return;
+  if (bvh.compressedNodes.empty()) return;
   std::array<StackEntry, kBvhStackSize> stack;
   uint32_t sp = 0;
   uint32_t current = 0;  // the root, an interior entry
@@ -696,7 +776,7 @@ void traverse(const Bvh& bvh, const PreparedRay& pray, const float& tMax, LeafFn
     if (current >> kBvhLeafCountShift) {
       if (onLeaf(current & kBvhIndexMask, current >> kBvhLeafCountShift)) return;
     } else {
-      const BvhNode& node = bvh.nodes[current];
+      const BvhCompressedNode& node = bvh.compressedNodes[current];
       std::array<StackEntry, kBvhWidth> c;
       for (uint32_t i = 0; i < kBvhWidth; ++i)
         c[i] = {node.child[i], slabEntry(pray, node, i, tMax)};
@@ -763,6 +843,9 @@ Bvh buildBvh(std::span<const glm::vec3> positions, std::span<const uint32_t> ind
     if (bvh.stats.maxStackEntries <= kBvhStackSize) break;
   }
   bvh.stats.wideNodeCount = static_cast<uint32_t>(bvh.nodes.size());
+  bvh.compressedNodes.reserve(bvh.nodes.size());
+  for (const BvhNode& node : bvh.nodes)
+    bvh.compressedNodes.push_back(BvhCompressedNode::compress(node));
   bvh.stats.buildSeconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return bvh;

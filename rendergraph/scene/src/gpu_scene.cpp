@@ -197,7 +197,7 @@ GpuScene::GpuScene(Device& device, std::shared_ptr<const Scene> scene,
     accelerationStructure_ = std::make_unique<SceneAccelerationStructure>(
         device, positions, s.indices, !features_.alphaMask);
   } else {
-    nodeBuffer = &upload("bvhNodes", bvh_.nodes.data(), bvh_.nodeBytes(), useAddresses_);
+    nodeBuffer = &upload("bvhNodes", bvh_.compressedNodes.data(), bvh_.nodeBytes(), useAddresses_);
     bvhTriangleBuffer =
         &upload("bvhTriangles", bvh_.triangles.data(), bvh_.triangleBytes(), useAddresses_);
   }

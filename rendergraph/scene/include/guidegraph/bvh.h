@@ -10,14 +10,9 @@
 // algorithm of Woop, Benthin and Wald (2013): a ray through a shared edge or vertex never
 // slips between the triangles that meet there.
 //
-// GPU layout (std430, 16-byte aligned structs):
+// GPU layout (std430, 16-byte aligned structs): the 4-wide nodes compressed to 64 bytes
+// (BvhCompressedNode below: child boxes as bytes from the node's corner), and
 //
-//   struct BvhNode {            // 112 bytes: one 4-wide node, child bounds as structure of arrays
-//     vec4 minX, maxX, minY, maxY, minZ, maxZ;   // component i: the box of child i
-//     uvec4 child;              // component i: kBvhEmptyChild (no child), an interior child's
-//                               // node index (bits 28..31 zero), or a leaf: triangle count in
-//                               // bits 28..31 (1..15), index of its first triangle below
-//   };
 //   struct BvhTriangle {        // 48 bytes, in leaf order; a triangle that spatial splits cut
 //     vec3 v0; uint triangleIndex;   // is here once for each leaf it is in
 //     vec3 v1; uint pad0;            // triangleIndex: the Scene triangle (material, normals..)
@@ -42,8 +37,8 @@
 //
 // Storage buffers on the target are capped at 128 MiB: nodes and triangles are plain flat
 // vectors so callers can split them across several buffers if they ever exceed that
-// (Sponza, 187k triangles: 6 MiB of nodes, 11 MiB of triangles; the sliver room, 82k
-// triangles cut into 558k references: 9 + 26 MiB).
+// (Sponza, 187k triangles: 3.4 MiB of compressed nodes, 11 MiB of triangles; the sliver
+// room, 82k triangles cut into 558k references: 5.4 + 26 MiB).
 
 #pragma once
 
@@ -104,6 +99,37 @@ struct BvhNode {
 };
 static_assert(sizeof(BvhNode) == 112, "BvhNode must match its std430 layout");
 
+// A BvhNode as the GPU and the CPU reference read it, 64 bytes in place of 112: each child box
+// stored as 8-bit offsets from the node's lower corner in steps of a power of two per axis
+// (Ylitie, Karras and Laine 2017), rounded outwards so it always contains the exact box.
+//
+//   struct BvhCompressedNode {   // 64 bytes
+//     vec3 origin;               // the lower corner of the union of the child boxes
+//     uint scaleExponents;       // bits 0..7, 8..15, 16..23: the float exponent field of the
+//                                // step along x, y, z (step = uintBitsToFloat(e << 23))
+//     uvec4 child;               // as in BvhNode
+//     uvec4 quantizedXY;         // byte i of each: child i's lower x, upper x, lower y, upper y
+//     uvec4 quantizedZ;          // child i's lower z, upper z; z, w unused
+//   };
+//   child box along axis a: [origin[a] + lower * step[a], origin[a] + upper * step[a]]
+//
+// An empty child is kBvhEmptyChild in `child` (its bytes are lower 255, upper 0).
+struct BvhCompressedNode {
+  glm::vec3 origin{0.0f};
+  uint32_t scaleExponents = 0;
+  glm::uvec4 child{kBvhEmptyChild};
+  glm::uvec4 quantizedXY{0u};
+  glm::uvec4 quantizedZ{0u};
+
+  static BvhCompressedNode compress(const BvhNode& node);
+  glm::vec3 step() const;
+  // The box of child i that traversal tests: contains BvhNode's, rounded outwards.
+  glm::vec3 childMin(uint32_t i) const;
+  glm::vec3 childMax(uint32_t i) const;
+  bool hasChild(uint32_t i) const { return child[i] != kBvhEmptyChild; }
+};
+static_assert(sizeof(BvhCompressedNode) == 64, "BvhCompressedNode must match its std430 layout");
+
 struct BvhTriangle {
   glm::vec3 v0{0.0f};
   uint32_t triangleIndex = 0;
@@ -131,8 +157,8 @@ struct BvhBuildOptions {
   // Early split clipping (Ernst and Greiner 2007) before the build: triangles whose box is
   // much larger than they are (slivers diagonal to the axes) are cut in halves along their
   // box's longest axis, the worst most often, into at most (1 + presplitBudget) x the
-  // triangle count references. Spatial splits alone cannot fix a surface made only of slivers: every
-  // point of it lies in the boxes of about aspect-ratio many of them.
+  // triangle count references. Spatial splits alone cannot fix a surface made only of slivers:
+  // every point of it lies in the boxes of about aspect-ratio many of them.
   float presplitBudget = 7.0f;
 };
 
@@ -150,14 +176,15 @@ struct BvhBuildStats {
 };
 
 struct Bvh {
-  std::vector<BvhNode> nodes;              // 4-wide, nodes[0] is the root
-  std::vector<BvhTriangle> triangles;      // in leaf order; leaves index into this
-  std::vector<BvhBinaryNode> binaryNodes;  // the tree before collapsing; leaves index into
-                                           // `triangles` too
+  std::vector<BvhNode> nodes;                      // 4-wide, nodes[0] is the root
+  std::vector<BvhCompressedNode> compressedNodes;  // the same, as traversal reads them
+  std::vector<BvhTriangle> triangles;              // in leaf order; leaves index into this
+  std::vector<BvhBinaryNode> binaryNodes;          // the tree before collapsing; leaves index into
+                                                   // `triangles` too
   BvhBuildStats stats;
 
   bool empty() const { return triangles.empty(); }
-  size_t nodeBytes() const { return nodes.size() * sizeof(BvhNode); }
+  size_t nodeBytes() const { return compressedNodes.size() * sizeof(BvhCompressedNode); }
   size_t triangleBytes() const { return triangles.size() * sizeof(BvhTriangle); }
 };
 
