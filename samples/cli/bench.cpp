@@ -440,15 +440,15 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
       auto [w, h] = parseSize(size, "--sizes");
       FrameTiming t = measureGraph(device, registry, *shaders, gpu, graph, w, h, options.warmup,
                                    options.frames);
-      auto pass = [&](const std::string& n) { return t.pass(n); };
-      frames << "| " << name << " | " << size << " | " << t.frameMs << " | " << pass("gbuffer")
-             << " | " << pass("trace") << " | " << pass("tonemap") << " |\n";
+      frames << "| " << name << " | " << size << " | " << t.frameMs << " | " << t.pass("gbuffer")
+             << " | " << t.pass("trace") << " | " << t.pass("tonemap") << " |\n";
       csv << name << "," << scene->triangleCount() << "," << bvhSeconds * 1e3 << "," << size << ","
-          << t.frameMs << "," << pass("gbuffer") << "," << pass("trace") << "," << pass("tonemap")
-          << "," << r.cameraRaysPerSecond * 1e-6 << "," << r.incoherentRaysPerSecond * 1e-6 << "\n";
+          << t.frameMs << "," << t.pass("gbuffer") << "," << t.pass("trace") << ","
+          << t.pass("tonemap") << "," << r.cameraRaysPerSecond * 1e-6 << ","
+          << r.incoherentRaysPerSecond * 1e-6 << "\n";
       std::fprintf(stderr, "bench: %s %s: %.1f ms/frame\n", name.c_str(), size.c_str(), t.frameMs);
-      peerRows.push_back({name, size, scene->triangleCount(), w, h, t.frameMs, pass("trace"), 0, 0,
-                          r.cameraRaysPerSecond, r.incoherentRaysPerSecond});
+      peerRows.push_back({name, size, scene->triangleCount(), w, h, t.frameMs, t.pass("trace"), 0,
+                          0, r.cameraRaysPerSecond, r.incoherentRaysPerSecond});
       peerRows.back().bvhBuildMs = bvhSeconds * 1e3;
       peerRows.back().oursCpuMs = t.cpuMs;
       if (peer) {
@@ -477,11 +477,11 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
                       "| %s | %s | `%s` | %.2f | %.2f | %.3f | %.2f | %.2f | %.2f | %.2f |\n",
                       name.c_str(), size.c_str(), label.c_str(), t.frameMs, g.frameMs,
                       g.frameMs / t.frameMs, g.pass("trace"), g.pass("reproject"), g.pass("train"),
-                      pass("trace"));
+                      t.pass("trace"));
         guiding << row;
         guidingCsv << name << "," << size << ",\"" << label << "\"," << t.frameMs << ","
                    << g.frameMs << "," << g.pass("trace") << "," << g.pass("reproject") << ","
-                   << g.pass("train") << "," << pass("trace") << "\n";
+                   << g.pass("train") << "," << t.pass("trace") << "\n";
         std::fprintf(stderr, "bench: %s %s %s: %.1f ms/frame\n", name.c_str(), size.c_str(),
                      label.c_str(), g.frameMs);
       }
@@ -501,8 +501,7 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
                 .count();
         FrameTiming t = measureGraph(device, registry, *shaders, *g, graph, 320, 180,
                                      options.warmup, options.frames);
-        double trace = 0;
-        for (auto& [p, ms] : t.passMs) trace = p == "trace" ? ms : trace;
+        double trace = t.pass("trace");
         permutations << "| " << (g == &gpu ? "scene features" : "every feature forced on") << " | "
                      << g->defines().size() << " | " << compileMs << " | " << trace << " |\n";
       }
