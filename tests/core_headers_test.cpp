@@ -2,6 +2,8 @@
 // and every header they include, are core headers, none of rendergraph/scene/include.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -70,6 +72,25 @@ TEST(Repository, NoFileKeepsMergeConflictMarkers) {
     }
   }
   EXPECT_GT(files, 100);
+}
+
+// scripts/mutate.py's mutants (tests/mutants.json) each replace one text in one file: a
+// refactor that rewrites that text would leave its mutant testing nothing.
+TEST(Repository, EveryMutantStillFindsItsTextOnce) {
+  const std::filesystem::path root(GUIDEGRAPH_TEST_SOURCE_DIR);
+  std::ifstream in(root / "tests" / "mutants.json");
+  nlohmann::json mutants = nlohmann::json::parse(in);
+  ASSERT_GT(mutants.size(), 30u);
+  for (const nlohmann::json& m : mutants) {
+    std::string id = m.at("id"), file = m.at("file"), old = m.at("old");
+    std::ifstream source(root / file, std::ios::binary);
+    ASSERT_TRUE(source.good()) << id << ": " << file;
+    std::string text((std::istreambuf_iterator<char>(source)), std::istreambuf_iterator<char>());
+    size_t first = text.find(old);
+    EXPECT_NE(first, std::string::npos) << id << ": its text is gone from " << file;
+    if (first != std::string::npos)
+      EXPECT_EQ(text.find(old, first + 1), std::string::npos) << id << ": twice in " << file;
+  }
 }
 
 }  // namespace

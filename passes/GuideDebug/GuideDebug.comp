@@ -35,9 +35,13 @@ void main() {
     imageStore(spread, pixel, vec4(none, 1.0));
     return;
   }
+  GuidingState lobes[GUIDING_LOBES];
   float totalWeight = 0.0;
-  for (int j = 0; j < GUIDING_LOBES; ++j) totalWeight += guidingStateAt(pixel, j).extra.y;
-  GuidingState s = guidingStateAt(pixel, heaviestLobe(pixel));
+  for (int j = 0; j < GUIDING_LOBES; ++j) {
+    lobes[j] = guidingStateAt(pixel, j);
+    totalWeight += lobes[j].extra.y;
+  }
+  GuidingState s = lobes[heaviestLobe(lobes)];
   bool finite = guidingStateFinite(s);
   float lobeEpochs = finite ? s.extra.z : 0.0;
   // Untrained pixels (k < 1) sample the BRDF only: grey, whatever their initial pi.

@@ -39,11 +39,11 @@ BrdfParams brdfAt(ivec2 pixel) {
 }
 
 // The lobe a reader would call "the" lobe: the heaviest.
-int heaviestLobe(ivec2 pixel) {
+int heaviestLobe(GuidingState lobes[GUIDING_LOBES]) {
   int best = 0;
   float bestWeight = -1.0;
   for (int j = 0; j < GUIDING_LOBES; ++j) {
-    float w = guidingStateAt(pixel, j).extra.y;
+    float w = lobes[j].extra.y;
     if (w > bestWeight) best = j, bestWeight = w;
   }
   return best;

@@ -55,6 +55,56 @@ bool acceptable(ivec2 texel, ivec2 size, vec3 position, vec3 normal, float mater
   return dot(previousNormal, normal) >= pc.normalThreshold;
 }
 
+// The previous position of this pixel's centre in texel units (texel centres at .5); false
+// when the motion vector does not give a finite one.
+bool previousTexelPosition(ivec2 pixel, ivec2 size, out vec2 texelPosition) {
+  vec2 previous = (vec2(pixel) + 0.5) / vec2(size) + imageLoad(mvec, pixel).xy;
+  texelPosition = previous * vec2(size) - 0.5;
+  return isFiniteFloat(texelPosition.x) && isFiniteFloat(texelPosition.y);
+}
+
+// The four texels around texelPosition, nearest first, the two edge neighbours ordered by
+// which axis is closer to its far texel.
+void texelsNearestFirst(vec2 texelPosition, out ivec2 texels[4]) {
+  ivec2 base = ivec2(floor(texelPosition));
+  vec2 f = texelPosition - vec2(base);
+  ivec2 nearest = ivec2(round(f));
+  ivec2 candidates[4] = ivec2[4](nearest, ivec2(1 - nearest.x, nearest.y),
+                                 ivec2(nearest.x, 1 - nearest.y), ivec2(1) - nearest);
+  if (abs(f.y - 0.5) < abs(f.x - 0.5)) {
+    ivec2 t = candidates[1];
+    candidates[1] = candidates[2];
+    candidates[2] = t;
+  }
+  for (int i = 0; i < 4; ++i) texels[i] = base + candidates[i];
+}
+
+// The texel's lobes move whole and in order (never blended with another texel's set), from
+// the old hemisphere frame into the new. A lobe whose mean falls below the new hemisphere
+// restarts wide at the centre with the smallest weight; false when every lobe does (the
+// history restarts) or when the old state is not finite.
+bool moveLobes(ivec2 texel, vec3 oldNormal, vec3 normal, out GuidingState lobes[GUIDING_LOBES]) {
+  for (int j = 0; j < GUIDING_LOBES; ++j) {
+    lobes[j] = GuidingState(imageLoad(prevMoments, GUIDING_TEXEL(texel, j)),
+                            imageLoad(prevState, GUIDING_TEXEL(texel, j)));
+    if (!guidingStateFinite(lobes[j])) return false;
+  }
+  // Identical normals give identical frames: skip the round trip and its rounding.
+  bool sameFrame = pc.transformStatistics == 0u || oldNormal == normal;
+  mat3 fromFrame = hemisphereFrame(oldNormal), toFrame = hemisphereFrame(normal);
+  uint keptLobes = 0u;
+  for (int j = 0; j < GUIDING_LOBES; ++j) {
+    if (sameFrame || guidingChangeFrame(lobes[j], fromFrame, toFrame)) {
+      ++keptLobes;
+    } else {
+      vec4 extra = lobes[j].extra;
+      lobes[j] = guidingInitialState();
+      lobes[j].extra = vec4(lobes[j].extra.x, GUIDING_MIN_WEIGHT / float(GUIDING_LOBES), extra.zw);
+    }
+  }
+  return keptLobes > 0u;
+}
+
 void main() {
   ivec2 pixel = ivec2(gl_GlobalInvocationID.xy);
   ivec2 size = ivec2(frameData.frameInfo.xy);
@@ -80,55 +130,20 @@ void main() {
       return;
     }
   }
-  // The previous position of this pixel's centre, in texel units (texel centres at .5).
-  vec2 previous = (vec2(pixel) + 0.5) / vec2(size) + imageLoad(mvec, pixel).xy;
-  vec2 texelPosition = previous * vec2(size) - 0.5;
-  if (!isFiniteFloat(texelPosition.x) || !isFiniteFloat(texelPosition.y)) {
+  vec2 texelPosition;
+  if (!previousTexelPosition(pixel, size, texelPosition)) {
     store(pixel, lobes);
     return;
   }
-  // The four texels around it, nearest first; the first that passes the tests is taken whole.
-  ivec2 base = ivec2(floor(texelPosition));
-  vec2 f = texelPosition - vec2(base);
-  ivec2 nearest = ivec2(round(f));
-  ivec2 candidates[4] = ivec2[4](nearest, ivec2(1 - nearest.x, nearest.y),
-                                 ivec2(nearest.x, 1 - nearest.y), ivec2(1) - nearest);
-  // Order the two edge neighbours by which axis is closer to its far texel.
-  if (abs(f.y - 0.5) < abs(f.x - 0.5)) {
-    ivec2 t = candidates[1];
-    candidates[1] = candidates[2];
-    candidates[2] = t;
-  }
+  // The first of the four texels around it that passes the tests is taken whole.
+  ivec2 texels[4];
+  texelsNearestFirst(texelPosition, texels);
   for (int i = 0; i < 4; ++i) {
-    ivec2 texel = base + candidates[i];
     vec3 oldNormal;
-    if (!acceptable(texel, size, position.xyz, normal, normalId.w, viewDistance, oldNormal)) continue;
-    GuidingState old[GUIDING_LOBES];
-    bool finite = true;
-    for (int j = 0; j < GUIDING_LOBES; ++j) {
-      old[j] = GuidingState(imageLoad(prevMoments, GUIDING_TEXEL(texel, j)),
-                            imageLoad(prevState, GUIDING_TEXEL(texel, j)));
-      finite = finite && guidingStateFinite(old[j]);
-    }
-    if (!finite) break;
-    // The texel's lobes move whole and in order (never blended with another texel's set). A
-    // lobe whose mean falls below the new hemisphere restarts wide at the centre with the
-    // smallest weight; when every lobe does, the history restarts.
-    // Identical normals give identical frames: skip the round trip and its rounding.
-    bool sameFrame = pc.transformStatistics == 0u || oldNormal == normal;
-    mat3 fromFrame = hemisphereFrame(oldNormal), toFrame = hemisphereFrame(normal);
-    uint keptLobes = 0u;
-    for (int j = 0; j < GUIDING_LOBES; ++j) {
-      bool kept = sameFrame || guidingChangeFrame(old[j], fromFrame, toFrame);
-      if (kept) {
-        ++keptLobes;
-      } else {
-        vec4 extra = old[j].extra;
-        old[j] = guidingInitialState();
-        old[j].extra = vec4(old[j].extra.x, GUIDING_MIN_WEIGHT / float(GUIDING_LOBES), extra.zw);
-      }
-    }
-    if (keptLobes > 0u) lobes = old;
+    if (!acceptable(texels[i], size, position.xyz, normal, normalId.w, viewDistance, oldNormal))
+      continue;
+    GuidingState moved[GUIDING_LOBES];
+    if (moveLobes(texels[i], oldNormal, normal, moved)) lobes = moved;
     break;
   }
   store(pixel, lobes);
