@@ -13,6 +13,11 @@ only, without scene load or compilation. The result JSON (parsed by parsePeerRes
 samples_per_s = width x height x spp / median_s, and cpu_median_s, the process's CPU time per
 render (all threads), which a busy machine inflates less than wall time.
 
+Rays, as `guidegraph bench` counts ours: one camera ray through each pixel centre (closest
+hit), then one uniformly random direction from each hit (closest hit), each batch traced by
+scene.ray_intersect alone (the median of at least 5 batches after 2 warm-up ones):
+camera_rays_per_s and incoherent_rays_per_s per size.
+
 Depth: Mitsuba's max_depth counts path segments (1: emitters seen directly); the caller passes
 our maxBounces + 1, and rr_depth = our rouletteDepth + 1 (docs/benchmarks.md).
 """
@@ -135,6 +140,37 @@ def sensor_dict(mi, manifest, path, width, height, spp):
             "sampler": {"type": "independent", "sample_count": spp}}
 
 
+def time_rays(mi, dr, scene, sensor, width, height, repeats):
+    """Median camera and incoherent closest-hit rays per second at width x height."""
+    count = width * height
+    index = dr.arange(mi.UInt32, count)
+    centre = mi.Point2f((mi.Float(index % width) + 0.5) / width,
+                        (mi.Float(index // width) + 0.5) / height)
+    camera, _ = sensor.sample_ray(0.0, 0.5, centre, mi.Point2f(0.5, 0.5))
+    sampler = mi.load_dict({"type": "independent"})
+
+    def timed(rays, active):
+        dr.eval(rays)
+        dr.sync_thread()
+        begin = time.perf_counter()
+        hits = scene.ray_intersect(rays, active=active)
+        dr.eval(hits.t)
+        dr.sync_thread()
+        return time.perf_counter() - begin, hits
+
+    camera_s, incoherent_s = [], []
+    warmup = 2  # the first compiles the kernels; rates still climb on the second
+    for r in range(warmup + max(repeats, 5)):
+        seconds, hits = timed(camera, mi.Bool(True))
+        sampler.seed(r, count)
+        away = hits.spawn_ray(mi.warp.square_to_uniform_sphere(sampler.next_2d()))
+        seconds_away, _ = timed(away, hits.is_valid())
+        if r >= warmup:
+            camera_s.append(seconds)
+            incoherent_s.append(seconds_away)
+    return count / statistics.median(camera_s), count / statistics.median(incoherent_s)
+
+
 def parse_sizes(text):
     sizes = []
     for item in filter(None, text.split(",")):
@@ -194,7 +230,10 @@ def main():
                 seconds.append(s)
                 cpu_seconds.append(c)
             median = statistics.median(seconds)
+            camera_rays, incoherent_rays = time_rays(mi, dr, scene, sensor, w, h, args.renders)
             results.append({"width": w, "height": h, "spp": args.spp, "warmup_s": warmup_s,
+                            "camera_rays_per_s": camera_rays,
+                            "incoherent_rays_per_s": incoherent_rays,
                             "seconds": seconds, "median_s": median,
                             "samples_per_s": w * h * args.spp / median,
                             "cpu_seconds": cpu_seconds,

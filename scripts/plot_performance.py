@@ -55,6 +55,10 @@ def main(csv_path, png_path):
                label="ours: camera rays/s")
     right.plot(tris, [float(r["incoherent_mrays_s"]) for r in chosen], "v:",
                label="ours: incoherent rays/s")
+    right.plot(tris, [float(r["mitsuba_camera_mrays_s"]) for r in chosen], "^-.",
+               label="Mitsuba: camera rays/s")
+    right.plot(tris, [float(r["mitsuba_incoherent_mrays_s"]) for r in chosen], "v-.",
+               label="Mitsuba: incoherent rays/s")
     for r, t in zip(chosen, tris):
         right.annotate(r["scene"], (t, float(r["ours_samples_s"]) * 1e-6), fontsize=7,
                        textcoords="offset points", xytext=(3, 3))

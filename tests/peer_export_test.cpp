@@ -172,7 +172,8 @@ const char* kPeerResult = R"({"renderer": "mitsuba 3.6.4", "variant": "llvm_ad_r
   "max_depth": 5, "rr_depth": 4, "load_s": 0.5,
   "results": [{"width": 16, "height": 16, "spp": 1, "warmup_s": 2.0, "seconds": [0.01, 0.02],
                "median_s": 0.015, "samples_per_s": 17066.7,
-               "cpu_median_s": 0.02}]})";
+               "cpu_median_s": 0.02, "camera_rays_per_s": 2.5e6,
+               "incoherent_rays_per_s": 1.5e6}]})";
 
 TEST(PeerResult, ParsesAndNamesTheFileAndFieldOfAnError) {
   cli::PeerResult r = cli::parsePeerResult(kPeerResult, "peer.json");
@@ -181,6 +182,7 @@ TEST(PeerResult, ParsesAndNamesTheFileAndFieldOfAnError) {
   ASSERT_EQ(r.timings.size(), 1u);
   EXPECT_EQ(r.timings[0].width, 16u);
   EXPECT_DOUBLE_EQ(r.timings[0].medianSeconds, 0.015);
+  EXPECT_DOUBLE_EQ(r.timings[0].incoherentRaysPerSecond, 1.5e6);
   auto message = [](const std::string& text) {
     try {
       cli::parsePeerResult(text, "peer.json");
@@ -249,6 +251,8 @@ TEST(MitsubaPeer, RendersTheCornellBoxAt16x16) {
   EXPECT_EQ(t.seconds.size(), 2u);
   EXPECT_NEAR(t.samplesPerSecond, 256.0 / t.medianSeconds, 1e-6 * t.samplesPerSecond);
   EXPECT_GT(t.cpuMedianSeconds, 0.0);
+  EXPECT_GT(t.cameraRaysPerSecond, 0.0);
+  EXPECT_GT(t.incoherentRaysPerSecond, 0.0);
   // The light reached the image: the export's emitter, camera and meshes fit together.
   json j = json::parse(text);
   double mean = 0;
@@ -261,8 +265,8 @@ TEST(MitsubaPeer, RendersTheCornellBoxAt16x16) {
   manifest["meshes"][1].erase("file");
   std::ofstream(dir / "scene.json") << manifest.dump();
   EXPECT_NE(run(command, &output), 0);
-  EXPECT_THAT(output, ::testing::HasSubstr((dir / "scene.json").string() +
-                                           ": meshes[1].file: missing"));
+  EXPECT_THAT(output,
+              ::testing::HasSubstr((dir / "scene.json").string() + ": meshes[1].file: missing"));
 }
 
 }  // namespace

@@ -168,6 +168,7 @@ struct PeerRow {
   uint32_t width = 0, height = 0;
   double oursFrameMs = 0, oursTraceMs = 0, peerMs = 0, peerWarmupS = 0;
   double cameraRays = 0, incoherentRays = 0;
+  double peerCameraRays = 0, peerIncoherentRays = 0;  // Mitsuba's, at this row's size
   double bvhBuildMs = 0, peerLoadS = 0;
   double oursCpuMs = 0, peerCpuMs = 0;  // CPU time per frame and per render
   // Ours/Mitsuba in CPU time per path sample: less moved by other processes than wall time.
@@ -195,8 +196,8 @@ std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
         "right after our frames at that size. Mitsuba's time is the "
      << "render only (mi.render until the image is evaluated): not the scene load ("
      << "BVH build) nor the compilation. Path samples/s = pixels x spp / seconds. Textures, normal "
-     << "maps and alpha masks are not exported and the sun is a directional light "
-     << "(docs/benchmarks.md lists every approximation).\n\n"
+     << "maps and alpha masks are not exported (the Sponzas have none: one grey material) and "
+     << "the sun is a directional light (docs/benchmarks.md lists every approximation).\n\n"
      << "The last three columns are CPU time (user + system, all threads of each process): "
         "ours per frame, Mitsuba's per render, and the ratio of path samples per CPU second. "
         "On a shared machine it counts only the cycles each renderer got, so it is the steadier "
@@ -207,7 +208,7 @@ std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
         "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   csv << "scene,triangles,size,pixels,ours_frame_ms,ours_trace_ms,ours_samples_s,mitsuba_ms,"
          "mitsuba_warmup_s,mitsuba_samples_s,ratio,camera_mrays_s,incoherent_mrays_s,ours_cpu_ms,"
-         "mitsuba_cpu_ms,cpu_ratio\n";
+         "mitsuba_cpu_ms,cpu_ratio,mitsuba_camera_mrays_s,mitsuba_incoherent_mrays_s\n";
   for (const PeerRow& r : rows) {
     double ratio = r.oursSamples() / r.peerSamples(spp);
     std::snprintf(line, sizeof line,
@@ -217,11 +218,12 @@ std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
                   r.peerCpuMs, r.cpuRatio(spp));
     md << line;
     std::snprintf(line, sizeof line,
-                  "%s,%zu,%s,%u,%.4f,%.4f,%.1f,%.4f,%.3f,%.1f,%.5f,%.4f,%.4f,%.3f,%.3f,%.5f\n",
+                  "%s,%zu,%s,%u,%.4f,%.4f,%.1f,%.4f,%.3f,%.1f,%.5f,%.4f,%.4f,%.3f,%.3f,%.5f,%.4f,"
+                  "%.4f\n",
                   r.scene.c_str(), r.triangles, r.size.c_str(), r.width * r.height, r.oursFrameMs,
                   r.oursTraceMs, r.oursSamples(), r.peerMs, r.peerWarmupS, r.peerSamples(spp),
                   ratio, r.cameraRays * 1e-6, r.incoherentRays * 1e-6, r.oursCpuMs, r.peerCpuMs,
-                  r.cpuRatio(spp));
+                  r.cpuRatio(spp), r.peerCameraRays * 1e-6, r.peerIncoherentRays * 1e-6);
     csv << line;
   }
   std::vector<std::string> sizes = splitList(options.sizes);
@@ -252,15 +254,21 @@ std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
         "with the rays/s columns (one closest-hit ray per pixel, then one random ray from each "
         "hit, at 320x180), which depend on the geometry alone. Mitsuba's scene load (PLY read and "
         "BVH build, untimed above) stands beside our BVH build.\n\n"
-     << "| scene | triangles | ours ns/sample | Mitsuba ns/sample | Ours/Mitsuba | camera Mrays/s "
-        "| incoherent Mrays/s | our BVH build ms | Mitsuba scene load ms "
-        "|\n|---|---|---|---|---|---|---|---|---|\n";
+     << "Mitsuba's rays are the same two batches traced by `scene.ray_intersect` alone "
+        "(its Embree BVH), at "
+     << at
+     << " (ours at 320x180): where the rays/s ratio is "
+        "about the frame's, the path tracer is as fast as its tracing lets it be.\n\n"
+     << "| scene | triangles | ours ns/sample | Mitsuba ns/sample | Ours/Mitsuba | camera Mrays/s, "
+        "ours | Mitsuba | incoherent Mrays/s, ours | Mitsuba | our BVH build ms | Mitsuba scene "
+        "load ms |\n|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const PeerRow& r : bySize) {
     std::snprintf(line, sizeof line,
-                  "| %s | %zu | %.0f | %.0f | %.3f | %.3f | %.3f | %.1f | %.0f |\n",
+                  "| %s | %zu | %.0f | %.0f | %.3f | %.3f | %.3f | %.3f | %.3f | %.1f | %.0f |\n",
                   r.scene.c_str(), r.triangles, 1e9 / r.oursSamples(), 1e9 / r.peerSamples(spp),
                   r.oursSamples() / r.peerSamples(spp), r.cameraRays * 1e-6,
-                  r.incoherentRays * 1e-6, r.bvhBuildMs, r.peerLoadS * 1e3);
+                  r.peerCameraRays * 1e-6, r.incoherentRays * 1e-6, r.peerIncoherentRays * 1e-6,
+                  r.bvhBuildMs, r.peerLoadS * 1e3);
     md << line;
   }
   std::string csvFile = out.string() + "-peer.csv";
@@ -462,6 +470,8 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
         row.peerWarmupS = timing.warmupSeconds;
         row.peerLoadS = result.loadSeconds;
         row.peerCpuMs = timing.cpuMedianSeconds * 1e3;
+        row.peerCameraRays = timing.cameraRaysPerSecond;
+        row.peerIncoherentRays = timing.incoherentRaysPerSecond;
         std::fprintf(stderr, "bench: %s %s: Mitsuba %.1f ms/render, Ours/Mitsuba %.3f\n",
                      name.c_str(), size.c_str(), row.peerMs,
                      row.oursSamples() / row.peerSamples(options.peerSpp));

@@ -318,6 +318,8 @@ PeerResult parsePeerResult(const std::string& text, const std::string& file) {
     timing.warmupSeconds = r.number(t, path, "warmup_s");
     timing.samplesPerSecond = r.number(t, path, "samples_per_s");
     timing.cpuMedianSeconds = r.number(t, path, "cpu_median_s");
+    timing.cameraRaysPerSecond = r.number(t, path, "camera_rays_per_s");
+    timing.incoherentRaysPerSecond = r.number(t, path, "incoherent_rays_per_s");
     const OJson& seconds = r.at(t, path, "seconds");
     if (!seconds.is_array() || seconds.empty())
       throw Error(file + ": " + path + ".seconds: expected a non-empty array of render times");

@@ -48,6 +48,8 @@ struct PeerTiming {
   double warmupSeconds = 0;     // the first render, which JIT-compiles the kernels
   double samplesPerSecond = 0;  // width x height x spp / medianSeconds
   double cpuMedianSeconds = 0;  // CPU time of the process per timed render (all threads)
+  // scene.ray_intersect alone on one camera ray per pixel, then one random ray from each hit
+  double cameraRaysPerSecond = 0, incoherentRaysPerSecond = 0;
   std::vector<double> seconds;
 };
 struct PeerResult {
