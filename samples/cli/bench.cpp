@@ -254,11 +254,9 @@ std::string peerReport(const std::vector<PeerRow>& rows, const PeerResult& peer,
         "with the rays/s columns (one closest-hit ray per pixel, then one random ray from each "
         "hit, at 320x180), which depend on the geometry alone. Mitsuba's scene load (PLY read and "
         "BVH build, untimed above) stands beside our BVH build.\n\n"
-     << "Mitsuba's rays are the same two batches traced by `scene.ray_intersect` alone "
-        "(its Embree BVH), at "
-     << at
-     << " (ours at 320x180): where the rays/s ratio is "
-        "about the frame's, the path tracer is as fast as its tracing lets it be.\n\n"
+     << "Mitsuba's rays are the same two batches traced by `scene.ray_intersect` alone (its "
+        "Embree BVH)"
+     << (at != "320x180" ? ", at " + at + " (ours at 320x180)" : std::string()) << ".\n\n"
      << "| scene | triangles | ours ns/sample | Mitsuba ns/sample | Ours/Mitsuba | camera Mrays/s, "
         "ours | Mitsuba | incoherent Mrays/s, ours | Mitsuba | our BVH build ms | Mitsuba scene "
         "load ms |\n|---|---|---|---|---|---|---|---|---|---|---|\n";

@@ -655,11 +655,16 @@ float stepOf(uint32_t exponentField) {
 }
 
 // The smallest power of two step (as a float exponent field) that covers `extent` in 255 steps.
+// A box no float can hold (only from non-finite input, which loaders reject) gets the largest.
 uint32_t stepExponentField(double extent) {
+  constexpr int kMaxStepExponent = 127;
   int exponent = kMinStepExponent;
-  if (extent > 0.0) {
+  if (!std::isfinite(extent)) {
+    exponent = kMaxStepExponent;
+  } else if (extent > 0.0) {
     exponent = std::max(exponent, int(std::ceil(std::log2(extent / kQuantizedMax))));
-    while (std::ldexp(double(kQuantizedMax), exponent) < extent) ++exponent;
+    while (exponent < kMaxStepExponent && std::ldexp(double(kQuantizedMax), exponent) < extent)
+      ++exponent;
   }
   return uint32_t(exponent + 127);
 }
