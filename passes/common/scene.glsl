@@ -49,9 +49,8 @@ vec2 textureUv(Material m, int slot, vec2 uv) {
   return vec2(dot(l.xy, uv), dot(l.zw, uv)) + ((slot & 1) == 0 ? o.xy : o.zw);
 }
 
-// One 4-wide node (guidegraph/bvh.h): component i of each vector belongs to child i.
-// guidegraph::BvhCompressedNode (bvh.h): child boxes as bytes, steps of a power of two from
-// the node's lower corner.
+// One 4-wide node, guidegraph::BvhCompressedNode (bvh.h): child i's box as byte i of each
+// quantized word, in steps of a power of two from the node's lower corner.
 struct BvhNode {
   vec3 origin;
   uint scaleExponents;  // the float exponent fields of the steps along x, y, z
