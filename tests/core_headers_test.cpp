@@ -2,10 +2,9 @@
 // and every header they include, are core headers, none of rendergraph/scene/include.
 #include <gtest/gtest.h>
 
-#include <nlohmann/json.hpp>
-
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
 #include <string>
@@ -56,8 +55,8 @@ TEST(Repository, NoFileKeepsMergeConflictMarkers) {
   const std::set<std::string> extensions = {".md",   ".h",  ".cpp", ".glsl", ".comp", ".vert",
                                             ".frag", ".py", ".sh",  ".json", ".txt",  ".cmake"};
   int files = 0;
-  for (const char* folder : {"docs", "graphs", "passes", "rendergraph", "samples", "scripts",
-                             "tests", ".ci"}) {
+  for (const char* folder :
+       {"docs", "graphs", "passes", "rendergraph", "samples", "scripts", "tests", ".ci"}) {
     for (const auto& entry : std::filesystem::recursive_directory_iterator(root / folder)) {
       if (!entry.is_regular_file() || !extensions.count(entry.path().extension().string()))
         continue;
@@ -88,8 +87,9 @@ TEST(Repository, EveryMutantStillFindsItsTextOnce) {
     std::string text((std::istreambuf_iterator<char>(source)), std::istreambuf_iterator<char>());
     size_t first = text.find(old);
     EXPECT_NE(first, std::string::npos) << id << ": its text is gone from " << file;
-    if (first != std::string::npos)
+    if (first != std::string::npos) {
       EXPECT_EQ(text.find(old, first + 1), std::string::npos) << id << ": twice in " << file;
+    }
   }
 }
 
