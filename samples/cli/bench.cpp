@@ -328,7 +328,8 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   GraphDesc graph = GraphDesc::load(graphsDir() + "/pt.json");
   // Each guided row's graph, its overrides applied (checked before any scene loads).
   std::vector<std::pair<std::string, GraphDesc>> guidedGraphs;
-  for (const std::string& spec : options.guiding ? options.guided : std::vector<std::string>{}) {
+  for (const std::string& spec : options.guided) {
+    if (!options.guiding) break;
     size_t colon = spec.find(':');
     std::string file = spec.substr(0, colon);
     if (file.empty() || file.find('/') != std::string::npos)
