@@ -36,6 +36,7 @@ add_executable(guidegraph_tests
   scene/bvh_tests.cpp
   scene/bvh_trace_test.cpp
   tracing_test.cpp
+  ray_lanes_test.cpp
   gbuffer_raycast_test.cpp
   scene/error_tests.cpp
   scene/input_limits_tests.cpp

@@ -77,6 +77,17 @@ void bvhOrder(inout float ta, inout uint ca, inout float tb, inout uint cb) {
   }
 }
 
+#ifdef BVH_LANE_COUNTERS
+// How busy the walk keeps a subgroup's lanes (`guidegraph bench`; the including shader enables
+// the subgroup vote and arithmetic extensions). Summed over the walks of this invocation:
+// x its interior node visits, y its triangle tests (a whole leaf each time one is reached);
+// z and w the node steps and triangle tests its subgroup executed while this invocation was
+// in the loop: a step at which any active lane visits a node, and the most triangles any
+// active lane tests, since lanes in lockstep wait for the slowest. The lane that leaves last
+// saw every step, so subgroupMax of z and w is the subgroup's whole cost.
+uvec4 bvhLaneCounters = uvec4(0u);
+#endif
+
 // Closest hit when anyHit is false; otherwise returns at the first hit (shadow rays).
 bool traceScene(vec3 origin, vec3 direction, float tMax, bool anyHit, out Hit hit) {
   hit.t = tMax;
@@ -88,6 +99,12 @@ bool traceScene(vec3 origin, vec3 direction, float tMax, bool anyHit, out Hit hi
   uint sp = 0u;
   uint current = 0u;  // the root, an interior entry
   while (true) {
+#ifdef BVH_LANE_COUNTERS
+    uint leafTriangles = current >> kBvhLeafCountShift;
+    bvhLaneCounters += uvec4(leafTriangles == 0u ? 1u : 0u, leafTriangles,
+                             subgroupAny(leafTriangles == 0u) ? 1u : 0u,
+                             subgroupMax(leafTriangles));
+#endif
     if ((current >> kBvhLeafCountShift) != 0u) {
       uint first = current & kBvhIndexMask;
       uint end = first + (current >> kBvhLeafCountShift);

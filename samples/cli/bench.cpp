@@ -24,6 +24,7 @@
 #include "guidegraph/resource.h"
 #include "guidegraph/shader.h"
 #include "peer_export.h"
+#include "ray_bench.h"
 
 namespace guidegraph::cli {
 namespace {
@@ -57,19 +58,7 @@ RayRates measureRays(Device& device, ShaderLibrary& shaders, GpuScene& scene, ui
                      uint32_t h, int repeats) {
   ComputeProgram program(device, shaders, "common/bench/rays.comp", scene.defines());
   HostBuffer hits(device, uint64_t(w) * h * 16);
-  const Camera& c = scene.scene().camera;
-  float tanHalf = std::tan(glm::radians(c.verticalFovDegrees) * 0.5f);
-  glm::vec3 forward = glm::normalize(c.target - c.position);
-  glm::vec3 right = glm::normalize(glm::cross(forward, c.up));
-  glm::vec3 up = glm::cross(right, forward);
-  struct {
-    glm::vec4 origin, forward, right, up;
-    glm::uvec4 sizeMode;
-  } constants{glm::vec4(c.position, 0),
-              glm::vec4(forward, 0),
-              glm::vec4(right * tanHalf * float(w) / float(h), 0),
-              glm::vec4(up * tanHalf, 0),
-              {w, h, 0, 0}};
+  RayBenchConstants constants = rayBenchConstants(scene.scene().camera, w, h);
   std::vector<double> camera, incoherent;
   uint64_t origins = 0;
   for (int r = 0; r < repeats + 1; ++r) {  // the first run warms up (shader JIT, caches)
@@ -389,7 +378,9 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
     other.tracing = device.usesRayQuery() ? "bvh" : "ray-query";
     otherTracing = std::make_unique<Device>(other);
   }
-  std::ostringstream tracing, primary;
+  std::ostringstream tracing, primary, lanes;
+  std::string noLanes;  // why the lane table is missing, if it is
+  uint32_t subgroupSize = 0;
   tracing << "| scene | triangles | BVH camera Mrays/s | BVH incoherent Mrays/s | ray-query camera "
              "Mrays/s | ray-query incoherent Mrays/s | BVH build ms | acceleration structure "
              "build ms |\n|---|---|---|---|---|---|---|---|\n";
@@ -413,6 +404,18 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
         gpu.usesRayQuery() ? buildBvh(*scene).stats.buildSeconds : gpu.bvhBuildSeconds();
     rays << "| " << name << " | " << scene->triangleCount() << " | " << bvhSeconds * 1e3 << " | "
          << r.cameraRaysPerSecond * 1e-6 << " | " << r.incoherentRaysPerSecond * 1e-6 << " |\n";
+    if (canMeasureLaneUse(device, gpu, &noLanes)) {
+      RayLaneUse use = measureLaneUse(device, *shaders, gpu, 320, 180);
+      subgroupSize = use.subgroupSize;
+      char row[256];
+      std::snprintf(row, sizeof row,
+                    "| %s | %.1f | %.1f | %.0f%% | %.0f%% | %.1f | %.1f | %.0f%% | %.0f%% |\n",
+                    name.c_str(), use.camera.nodeVisitsPerRay, use.camera.triangleTestsPerRay,
+                    100 * use.camera.nodeLanesBusy, 100 * use.camera.triangleLanesBusy,
+                    use.incoherent.nodeVisitsPerRay, use.incoherent.triangleTestsPerRay,
+                    100 * use.incoherent.nodeLanesBusy, 100 * use.incoherent.triangleLanesBusy);
+      lanes << row;
+    }
     if (otherTracing) {
       GpuScene otherGpu(*otherTracing, scene);
       RayRates o = measureRays(*otherTracing, *shaders, otherGpu, 320, 180, options.frames);
@@ -525,6 +528,22 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   md << "## Rays\n\nOne camera ray per pixel at 320x180 (closest hit), then one uniformly random "
         "ray from each hit point (incoherent, closest hit).\n\n"
      << rays.str();
+  if (!lanes.str().empty()) {
+    md << "\n## Lanes of the BVH walk\n\nThe same rays, counted (rays.comp with "
+          "BVH_LANE_COUNTERS): each ray's interior node visits and triangle tests, and how much "
+          "of its subgroup's lockstep work was its own. A subgroup of "
+       << subgroupSize
+       << " lanes steps while any lane still walks and tests as many triangles as its "
+          "busiest lane, so a lane busy x% of the time runs at x% of the speed that the same "
+          "steps would have one ray at a time.\n\n"
+       << "| scene | camera nodes/ray | camera triangles/ray | camera node lanes busy | camera "
+          "triangle lanes busy | incoherent nodes/ray | incoherent triangles/ray | incoherent "
+          "node lanes busy | incoherent triangle lanes busy |\n|---|---|---|---|---|---|---|---|"
+          "---|\n"
+       << lanes.str();
+  } else if (!noLanes.empty()) {
+    md << "\nNo lane counts: " << noLanes << ".\n";
+  }
   if (otherTracing) {
     md << "\n## Tracing paths\n\nThe same rays traced by the storage-buffer BVH walk and by "
           "VK_KHR_ray_query against the driver's acceleration structures (one device each; "

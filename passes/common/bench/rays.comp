@@ -1,11 +1,23 @@
 #version 460
 // Ray throughput for `guidegraph bench`: mode 0 traces one camera ray per pixel and stores
-// the hit; mode 1 traces one uniformly random (incoherent) ray from each stored hit.
+// the hit; mode 1 traces one uniformly random (incoherent) ray from each stored hit. With
+// BVH_LANE_COUNTERS (the BVH walk only), each pixel also gets its walk's counters, and one
+// lane of each subgroup its subgroup's (common/scene_bvh.glsl).
+#ifdef BVH_LANE_COUNTERS
+#extension GL_KHR_shader_subgroup_basic : require
+#extension GL_KHR_shader_subgroup_vote : require
+#extension GL_KHR_shader_subgroup_arithmetic : require
+#endif
 #include "common/random.glsl"
 #include "common/scene.glsl"
 
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(binding = 0, std430) buffer Hits { vec4 p[]; } hits;  // xyz hit point, w = 1 if hit
+#ifdef BVH_LANE_COUNTERS
+// Per pixel: its node visits and triangle tests, then (on one lane per subgroup, else 0) the
+// subgroup's node steps and triangle tests. Pixels that trace nothing keep what the host wrote.
+layout(binding = 1, std430) writeonly buffer Lanes { uvec4 c[]; } lanes;
+#endif
 
 layout(push_constant) uniform Constants {
   vec4 origin;
@@ -35,4 +47,8 @@ void main() {
     bool found = traceScene(p.xyz + dir * 1e-3, dir, kInfinity, false, hit);
     hits.p[index].w = found ? 1.0 : 0.5;  // keeps the trace from being optimised away
   }
+#ifdef BVH_LANE_COUNTERS
+  uvec2 subgroupSteps = uvec2(subgroupMax(bvhLaneCounters.z), subgroupMax(bvhLaneCounters.w));
+  lanes.c[index] = uvec4(bvhLaneCounters.xy, subgroupElect() ? subgroupSteps : uvec2(0u));
+#endif
 }

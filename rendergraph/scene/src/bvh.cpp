@@ -771,7 +771,8 @@ struct StackEntry {
 // pushed far to near. `onLeaf(first, count)` returns true to stop; entries that start beyond
 // tMax (which onLeaf may shrink) are dropped when popped.
 template <typename LeafFn>
-void traverse(const Bvh& bvh, const PreparedRay& pray, const float& tMax, LeafFn&& onLeaf) {
+void traverse(const Bvh& bvh, const PreparedRay& pray, const float& tMax, LeafFn&& onLeaf,
+              TraversalCounts* counts = nullptr) {
   if (bvh.compressedNodes.empty()) return;
   std::array<StackEntry, kBvhStackSize> stack;
   uint32_t sp = 0;
@@ -779,8 +780,10 @@ void traverse(const Bvh& bvh, const PreparedRay& pray, const float& tMax, LeafFn
   while (true) {
     bool descend = false;
     if (current >> kBvhLeafCountShift) {
+      if (counts) counts->steps.push_back(current >> kBvhLeafCountShift);
       if (onLeaf(current & kBvhIndexMask, current >> kBvhLeafCountShift)) return;
     } else {
+      if (counts) counts->steps.push_back(0);
       const BvhCompressedNode& node = bvh.compressedNodes[current];
       std::array<StackEntry, kBvhWidth> c;
       for (uint32_t i = 0; i < kBvhWidth; ++i)
@@ -903,19 +906,32 @@ std::optional<Hit> intersectTriangle(const Ray& ray, const BvhTriangle& tri) {
   return intersectTriangle(ray, prepareWatertight(ray), tri);
 }
 
-std::optional<Hit> intersectClosest(const Bvh& bvh, const Ray& ray) {
+uint64_t TraversalCounts::nodeVisits() const {
+  return uint64_t(std::count(steps.begin(), steps.end(), 0u));
+}
+
+uint64_t TraversalCounts::triangleTests() const {
+  uint64_t tests = 0;
+  for (uint32_t s : steps) tests += s;
+  return tests;
+}
+
+std::optional<Hit> intersectClosest(const Bvh& bvh, const Ray& ray, TraversalCounts* counts) {
   Ray current = ray;
   std::optional<Hit> closest;
   PreparedRay pray = prepare(ray);
-  traverse(bvh, pray, current.tMax, [&](uint32_t first, uint32_t count) {
-    for (uint32_t i = first; i < first + count; ++i) {
-      if (auto hit = intersectTriangle(current, pray.sheared, bvh.triangles[i])) {
-        closest = hit;
-        current.tMax = hit->t;
-      }
-    }
-    return false;
-  });
+  traverse(
+      bvh, pray, current.tMax,
+      [&](uint32_t first, uint32_t count) {
+        for (uint32_t i = first; i < first + count; ++i) {
+          if (auto hit = intersectTriangle(current, pray.sheared, bvh.triangles[i])) {
+            closest = hit;
+            current.tMax = hit->t;
+          }
+        }
+        return false;
+      },
+      counts);
   return closest;
 }
 

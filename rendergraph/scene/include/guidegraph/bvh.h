@@ -231,8 +231,18 @@ std::optional<Hit> intersectTriangle(const Ray& ray, const WatertightRay& sheare
                                      const BvhTriangle& triangle);
 std::optional<Hit> intersectTriangle(const Ray& ray, const BvhTriangle& triangle);
 
-// Nearest hit along the ray, if any.
-std::optional<Hit> intersectClosest(const Bvh& bvh, const Ray& ray);
+// What traversals did, step by step as the GLSL walk's loop takes them (its BVH_LANE_COUNTERS
+// count the same): each step visits an interior node (0) or tests a whole leaf (its triangle
+// count).
+struct TraversalCounts {
+  std::vector<uint32_t> steps;
+  uint64_t nodeVisits() const;
+  uint64_t triangleTests() const;
+};
+
+// Nearest hit along the ray, if any; `counts`, if given, gains what the walk did.
+std::optional<Hit> intersectClosest(const Bvh& bvh, const Ray& ray,
+                                    TraversalCounts* counts = nullptr);
 // True if anything is hit in (tMin, tMax): shadow rays.
 bool intersectAny(const Bvh& bvh, const Ray& ray);
 
