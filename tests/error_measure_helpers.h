@@ -14,13 +14,14 @@
 
 namespace guidegraph::test {
 
-// The graph: two loaders feeding ErrorMeasure, whose params are `paramsJson` (an object).
+// The graph: two loaders feeding ErrorMeasure, whose params are `paramsJson` (an object); the
+// loaded images are outputs too, so that tests can read them.
 inline std::string errorMeasureGraph(const std::string& paramsJson = "{}") {
   return R"({"passes": {"ref": {"type": "ImageLoader"}, "test": {"type": "ImageLoader"},
     "measure": {"type": "ErrorMeasure", "params": )" +
          paramsJson + R"(}},
     "edges": [["ref.color", "measure.reference"], ["test.color", "measure.test"]],
-    "outputs": ["measure.errorMap", "measure.metrics"]})";
+    "outputs": ["measure.errorMap", "measure.metrics", "ref.color", "test.color"]})";
 }
 
 class ErrorMeasureTest : public GraphTest {

@@ -128,7 +128,9 @@ std::shared_ptr<const Scene> slabScene(Slab slab) {
   return std::make_shared<const Scene>(std::move(s));
 }
 
-// The guiding state the tracer reads, written by the test: one lobe per pixel.
+// The guiding state the tracer reads, written by the test: one lobe per pixel. Its outputs
+// must be marked graph outputs: a transient texture's memory is shared with others within
+// each frame, so what the test wrote would be gone after the first pass that reuses it.
 class GlassLobeInputs : public RenderPass {
  public:
   static ParamSchema schema() { return {}; }
@@ -155,7 +157,8 @@ std::string graphJson(bool guided) {
     ["gbuffer.specRough", "trace.specRough"], ["gbuffer.emissive", "trace.emissive"], )" +
          lobeEdges + R"(
     ["trace.color", "accumulate.input"] ],
-  "outputs": ["accumulate.output", "gbuffer.posW", "gbuffer.specRough"] })";
+  "outputs": ["accumulate.output", "gbuffer.posW", "gbuffer.specRough")" +
+         std::string(guided ? R"(, "lobes.moments", "lobes.state")" : "") + R"(] })";
 }
 
 class GlassRender : public GraphTest {
@@ -171,6 +174,7 @@ class GlassRender : public GraphTest {
     size_t floorPixels = 0;
     size_t glassPixels = 0;  // pixels whose first hit transmits
     bool finite = true;
+    bool lobesKept = false;  // guided: the test's lobes were the trace's input in every frame
   };
 
   // With `pi` > 0, every pixel's lobe points along its normal (up, at the light) with that pi.
@@ -182,8 +186,8 @@ class GlassRender : public GraphTest {
     options.seed = seed;
     Graph graph(device, registry, *shaders, GraphDesc::parse(graphJson(pi > 0.0f), "glass.json"),
                 options);
+    std::vector<float> moments, state;
     if (pi > 0.0f) {
-      std::vector<float> moments, state;
       const float mx = 0.5f, my = 0.5f, variance = 0.01f;
       for (uint32_t i = 0; i < kSize * kSize; ++i) {
         moments.insert(moments.end(), {mx, my, variance + mx * mx, variance + my * my});
@@ -193,10 +197,12 @@ class GlassRender : public GraphTest {
       writeTexture(device, graph.texture("lobes.state"), state);
     }
     for (uint32_t f = 0; f < frames; ++f) graph.execute();
+    Result r;
+    // Still there after the frames, or the guided render was not guided.
+    if (pi > 0.0f) r.lobesKept = readTexture(device, graph.texture("lobes.state")) == state;
     std::vector<float> image = readTexture(device, graph.texture("accumulate.output"));
     std::vector<float> posW = readTexture(device, graph.texture("gbuffer.posW"));
     std::vector<float> specRough = readTexture(device, graph.texture("gbuffer.specRough"));
-    Result r;
     for (size_t i = 0; i < image.size() / 4; ++i) {
       const float* c = &image[4 * i];
       r.finite = r.finite && std::isfinite(c[0]) && std::isfinite(c[1]) && std::isfinite(c[2]);
@@ -266,6 +272,7 @@ TEST_F(GlassRender, GuidedRenderThroughGlassKeepsTheUnguidedMean) {
     std::printf("  %s: unguided %.4f guided %.4f\n", slab == Slab::Glass ? "smooth" : "rough",
                 unguided.floorUnderSlab, guided.floorUnderSlab);
     EXPECT_TRUE(guided.finite);
+    EXPECT_TRUE(guided.lobesKept);
     EXPECT_NEAR(guided.floorUnderSlab, unguided.floorUnderSlab, 0.05 * unguided.floorUnderSlab);
   }
 }
@@ -281,14 +288,14 @@ namespace {
 // so the square's lobes never learn a direction through glass.
 TEST_F(GlassRender, TrainedGuidingStaysFiniteAndGlassWritesNoVpl) {
   std::ifstream file(sourceDir() / "graphs" / "pg.json");
-  std::string text((std::istreambuf_iterator<char>(file)), std::istreambuf_iterator<char>());
-  ASSERT_FALSE(text.empty());
+  json pg = json::parse(file);
+  pg["outputs"].push_back("gbuffer.specRough");
   GpuScene scene(device, slabScene(Slab::Glass));
   GraphOptions options;
   options.width = options.height = kSize;
   options.scene = &scene;
   options.seed = 4;
-  Graph graph(device, registry, *shaders, GraphDesc::parse(text, "pg.json"), options);
+  Graph graph(device, registry, *shaders, GraphDesc::parse(pg.dump(), "pg.json"), options);
   size_t glassPixels = 0, validVpls = 0;
   for (int frame = 0; frame < 24; ++frame) {
     graph.execute();
@@ -311,6 +318,72 @@ TEST_F(GlassRender, TrainedGuidingStaysFiniteAndGlassWritesNoVpl) {
   }
   EXPECT_GT(glassPixels, 30u);
   EXPECT_GT(validVpls, 1000u);
+}
+
+// MixtureTrain keeps no lobes where the first hit is glass, in the tiles that train and in
+// those that amortised training skips this frame (train.interval 2): given trained lobes
+// everywhere, every glass pixel leaves with the initial state, and the other pixels of a
+// skipped tile with the lobes they came with.
+TEST_F(GlassRender, GlassKeepsNoLobesInTrainedAndSkippedTiles) {
+  GpuScene scene(device, slabScene(Slab::Glass));
+  GraphOptions options;
+  options.width = options.height = kSize;
+  options.scene = &scene;
+  GraphDesc desc = GraphDesc::parse(R"({ "passes": {
+      "gbuffer": { "type": "GBuffer" }, "lobes": { "type": "GlassLobeInputs" },
+      "trace": { "type": "GuidedPathTrace", "params": { "guiding": true } },
+      "train": { "type": "MixtureTrain", "params": { "interval": 2 } } },
+    "edges": [
+      ["gbuffer.posW", "trace.posW"], ["gbuffer.normW", "trace.normW"],
+      ["gbuffer.faceNormalW", "trace.faceNormalW"], ["gbuffer.baseColor", "trace.baseColor"],
+      ["gbuffer.specRough", "trace.specRough"], ["gbuffer.emissive", "trace.emissive"],
+      ["lobes.moments", "trace.mixtureMoments"], ["lobes.state", "trace.mixtureState"],
+      ["gbuffer.posW", "train.posW"], ["gbuffer.normW", "train.normW"],
+      ["gbuffer.baseColor", "train.baseColor"], ["gbuffer.specRough", "train.specRough"],
+      ["lobes.moments", "train.moments"], ["lobes.state", "train.state"],
+      ["trace.vpl", "train.vpl"] ],
+    "outputs": ["train.mixtureMoments", "train.mixtureState", "gbuffer.specRough",
+                "lobes.moments", "lobes.state"] })",
+                                    "glass-train.json");
+  Graph graph(device, registry, *shaders, desc, options);
+  const glm::vec4 trainedMoments(0.4f, 0.6f, 0.01f + 0.16f, 0.01f + 0.36f);
+  const glm::vec4 trainedState(0.24f, 0.3f, 5.0f, 1.0f);
+  std::vector<float> moments, state;
+  for (uint32_t i = 0; i < kSize * kSize; ++i) {
+    moments.insert(moments.end(),
+                   {trainedMoments.x, trainedMoments.y, trainedMoments.z, trainedMoments.w});
+    state.insert(state.end(), {trainedState.x, trainedState.y, trainedState.z, trainedState.w});
+  }
+  writeTexture(device, graph.texture("lobes.moments"), moments);
+  writeTexture(device, graph.texture("lobes.state"), state);
+  graph.execute();  // frame 0: tiles with (x + 3 y) even train, the others pass their lobes on
+  std::vector<float> outMoments = readTexture(device, graph.texture("train.mixtureMoments"));
+  std::vector<float> outState = readTexture(device, graph.texture("train.mixtureState"));
+  std::vector<float> specRough = readTexture(device, graph.texture("gbuffer.specRough"));
+  const glm::vec4 initialMoments(0.5f, 0.5f, 0.25f + 1.0f / 12.0f, 0.25f + 1.0f / 12.0f);
+  const glm::vec4 initialState(0.25f, 0.05f, 0.0f, 0.0f);
+  auto at = [](const std::vector<float>& v, size_t i) {
+    return glm::vec4(v[4 * i], v[4 * i + 1], v[4 * i + 2], v[4 * i + 3]);
+  };
+  size_t glassInSkipped = 0, glassInTrained = 0, keptInSkipped = 0;
+  for (uint32_t y = 0; y < kSize; ++y) {
+    for (uint32_t x = 0; x < kSize; ++x) {
+      size_t i = size_t(y) * kSize + x;
+      bool skipped = ((x / 8) + 3 * (y / 8)) % 2 != 0;
+      if (specRough[4 * i + 2] > 0.0f) {
+        (skipped ? glassInSkipped : glassInTrained)++;
+        EXPECT_EQ(at(outMoments, i), initialMoments) << "glass pixel " << x << "," << y;
+        EXPECT_EQ(at(outState, i), initialState) << "glass pixel " << x << "," << y;
+      } else if (skipped) {
+        ++keptInSkipped;
+        EXPECT_EQ(at(outMoments, i), trainedMoments) << "pixel " << x << "," << y;
+        EXPECT_EQ(at(outState, i), trainedState) << "pixel " << x << "," << y;
+      }
+    }
+  }
+  EXPECT_GT(glassInSkipped, 10u);
+  EXPECT_GT(glassInTrained, 10u);
+  EXPECT_GT(keptInSkipped, 100u);
 }
 
 }  // namespace

@@ -52,6 +52,29 @@ TEST_F(GraphCompile, TransientsAliasWhenLifetimesDoNotOverlap) {
   EXPECT_GE(m.bytesWithoutAliasing, 5u * 64 * 64 * 16);  // five rgba32f textures
 }
 
+// A transient texture's memory is another's once its last reader ran: the host may neither
+// read it after a frame nor write it before one, so texture() refuses it and says what to do;
+// without aliasing, or once marked, it is the host's to use.
+TEST_F(GraphCompile, TransientTexturesAreNotTheHostsToUse) {
+  auto graph = makeGraph(kChain, 8, 8);
+  graph->execute();
+  try {
+    graph->texture("c1.out");
+    ADD_FAILURE() << "a transient texture was handed out";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("graph texture 'c1.out' is transient (its memory is shared "
+                                    "with other textures within a frame): list it in the "
+                                    "graph's \"outputs\" to read or write it"));
+  }
+  GraphOptions options;
+  options.width = options.height = 8;
+  options.aliasTransients = false;
+  Graph plain(device, registry, *shaders, GraphDesc::parse(kChain, "chain.json"), options);
+  plain.execute();
+  EXPECT_EQ(readTexture(device, plain.texture("c1.out")).size(), 8u * 8u * 4u);
+  EXPECT_EQ(readTexture(device, graph->texture("add3.out")).size(), 8u * 8u * 4u);
+}
+
 TEST_F(GraphCompile, AliasingChangesNoPixel) {
   GraphOptions options;
   options.width = 32;

@@ -113,6 +113,12 @@ bool loadLobes(ivec2 pixel, out GuidingState lobes[GUIDING_LOBES]) {
   return finite;
 }
 
+// Glass is never guided (GuidedPathTrace.comp): its lobes stay at the initial state, so a
+// pixel that stops seeing glass starts from scratch rather than from a meaningless fit.
+bool transmitsAt(ivec2 pixel, vec4 specRoughness) {
+  return specRoughness.z * (1.0 - imageLoad(baseColor, pixel).a) > 0.0;
+}
+
 void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
   for (int j = 0; j < GUIDING_LOBES; ++j) {
     imageStore(mixtureMoments, GUIDING_TEXEL(pixel, j), lobes[j].moments);
@@ -122,8 +128,8 @@ void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
 
 // Amortised training (interval > 1): a tile trains in one frame of `interval`, the tiles
 // staggered so each frame trains about 1/interval of them, and otherwise passes its
-// reprojected state on. Whole workgroups skip, so no SIMD lane or GPU wave idles beside one
-// that trains.
+// reprojected state on (but at glass, which keeps none). Whole workgroups skip, so no SIMD
+// lane or GPU wave idles beside one that trains.
 bool tileTrainsThisFrame() {
   if (pc.interval <= 1u) return true;
   uvec2 tile = gl_WorkGroupID.xy;
@@ -136,7 +142,7 @@ void main() {
   if (!tileTrainsThisFrame()) {  // uniform in the workgroup: before the barrier is allowed
     if (any(greaterThanEqual(pixel, size))) return;
     GuidingState kept[GUIDING_LOBES];
-    if (!loadLobes(pixel, kept))
+    if (!loadLobes(pixel, kept) || transmitsAt(pixel, imageLoad(specRough, pixel)))
       for (int j = 0; j < GUIDING_LOBES; ++j) kept[j] = guidingInitialState();
     store(pixel, kept);
     return;
@@ -151,10 +157,7 @@ void main() {
   bool finite = loadLobes(pixel, lobes);
   vec4 position = imageLoad(posW, pixel);
   vec4 sr = imageLoad(specRough, pixel);
-  // Glass is never guided (GuidedPathTrace.comp): its lobes stay at the initial state, so a
-  // pixel that stops seeing glass starts from scratch rather than from a meaningless fit.
-  bool transmits = sr.z * (1.0 - imageLoad(baseColor, pixel).a) > 0.0;
-  if (position.w == 0.0 || !finite || transmits) {
+  if (position.w == 0.0 || !finite || transmitsAt(pixel, sr)) {
     for (int j = 0; j < GUIDING_LOBES; ++j) lobes[j] = guidingInitialState();
     store(pixel, lobes);
     return;

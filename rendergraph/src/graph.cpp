@@ -240,6 +240,13 @@ Texture& Graph::texture(const std::string& passDotPort) {
     throw Error("graph has no texture '" + passDotPort + "'");
   }
   Resource& r = impl_->resources[it->second];
+  // Its memory is another texture's once its last reader has run, so what the host would read
+  // or write there would be gone.
+  if (r.transient) {
+    throw Error("graph texture '" + passDotPort +
+                "' is transient (its memory is shared with other textures within a frame): list "
+                "it in the graph's \"outputs\" to read or write it");
+  }
   // The value written by the last executed frame.
   return impl_->current(r, frame_ == 0 ? 0 : frame_ - 1);
 }

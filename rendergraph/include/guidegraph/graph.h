@@ -136,7 +136,9 @@ class Graph {
   double lastFrameMs() const { return frameMs_; }
   uint64_t frameIndex() const { return frame_; }
 
-  // Marked outputs ("pass.port") and access to any resource by that name.
+  // Marked outputs ("pass.port") and access to a resource by that name. A texture must be a
+  // marked output, history or persistent (texture() refuses transient ones, whose memory
+  // other textures share within a frame).
   std::vector<std::string> outputs() const;
   Texture& texture(const std::string& passDotPort);
   Buffer& buffer(const std::string& passDotPort);
