@@ -208,6 +208,41 @@ GraphDesc shippedGraph(const std::string& name, const std::vector<std::string>& 
   return desc;
 }
 
+// graphs/<name>.json as written.
+Json shippedGraphJson(const std::string& name) {
+  std::ifstream in(sourceDir() / "graphs" / (name + ".json"));
+  return Json::parse(in);
+}
+
+// The shipped graphs are twins: PG/PT compares pg.json with pt.json and pg_svgf.json with
+// pt_svgf.json, and the variants add passes to pg.json. So each differs from its twin only in
+// its switches (trace.guiding, trace.worldGuiding) and its description; and a pass that a
+// variant shares with pg.json has pg.json's parameters.
+TEST(ShippedGraphs, TwinsDifferOnlyInTheirSwitches) {
+  auto withoutSwitches = [](Json graph) {
+    graph.erase("name");
+    graph.erase("description");
+    Json& trace = graph["passes"]["trace"]["params"];
+    trace.erase("guiding");
+    trace.erase("worldGuiding");
+    return graph;
+  };
+  for (auto [unguided, guided] : {std::pair{"pt", "pg"}, {"pt_svgf", "pg_svgf"}}) {
+    EXPECT_EQ(withoutSwitches(shippedGraphJson(unguided)),
+              withoutSwitches(shippedGraphJson(guided)))
+        << unguided << ".json is not " << guided << ".json with guiding off";
+    EXPECT_FALSE(shippedGraphJson(unguided)["passes"]["trace"]["params"].value("guiding", true));
+  }
+  Json base = withoutSwitches(shippedGraphJson("pg"));
+  for (const char* variant : {"pg_svgf", "pg_world", "pg_world_svgf", "pg_debug"}) {
+    Json graph = withoutSwitches(shippedGraphJson(variant));
+    for (const auto& [name, pass] : base["passes"].items()) {
+      ASSERT_TRUE(graph["passes"].contains(name)) << variant << ".json lacks pass " << name;
+      EXPECT_EQ(graph["passes"][name], pass) << variant << ".json: pass " << name;
+    }
+  }
+}
+
 // Parameter overrides giving every guiding pass of pg.json `lobes` Gaussians.
 std::vector<std::tuple<std::string, std::string, Json>> withLobes(int lobes) {
   return {{"reproject", "lobes", lobes}, {"trace", "lobes", lobes}, {"train", "lobes", lobes}};
