@@ -281,32 +281,74 @@ GraphDesc gbufferGraph(const std::string& method) {
                           "gbuffer-" + method + ".json");
 }
 
+// A graph whose frames are timed one by one: the medians of the timed ones.
+class TimedGraph {
+ public:
+  TimedGraph(Device& device, PassRegistry& registry, ShaderLibrary& shaders, GpuScene& scene,
+             const GraphDesc& desc, uint32_t w, uint32_t h)
+      : graph_(device, registry, shaders, desc,
+               GraphOptions{.width = w, .height = h, .scene = &scene}),
+        passes_(graph_.executionOrder().size()) {}
+
+  // One frame; a timed one counts toward the medians.
+  void run(bool timed) {
+    double cpuBefore = processCpuMs();
+    graph_.execute();
+    if (!timed) return;
+    cpu_.push_back(processCpuMs() - cpuBefore);
+    frame_.push_back(graph_.lastFrameMs());
+    for (size_t i = 0; i < passes_.size(); ++i) passes_[i].push_back(graph_.lastTimings()[i].ms);
+  }
+  double lastFrameMs() const { return graph_.lastFrameMs(); }
+
+  FrameTiming timing() const {
+    FrameTiming t;
+    t.frameMs = median(frame_);
+    t.cpuMs = median(cpu_);
+    auto order = graph_.executionOrder();
+    for (size_t i = 0; i < order.size(); ++i) t.passMs.push_back({order[i], median(passes_[i])});
+    return t;
+  }
+
+ private:
+  Graph graph_;
+  std::vector<double> frame_, cpu_;
+  std::vector<std::vector<double>> passes_;
+};
+
+struct PairedTiming {
+  FrameTiming unguided, guided;
+  double ratio = 0;  // the median of guided / unguided over frames timed back to back
+};
+
+// A guided graph against its unguided twin with their timed frames interleaved, so that what
+// else the machine does at the time weighs on both alike; the guided one first runs
+// `trainingFrames` more, since how often its lobes are sampled changes the trace's cost.
+PairedTiming measurePair(Device& device, PassRegistry& registry, ShaderLibrary& shaders,
+                         GpuScene& scene, const GraphDesc& unguidedDesc,
+                         const GraphDesc& guidedDesc, uint32_t w, uint32_t h, int warmup,
+                         int trainingFrames, int frames) {
+  TimedGraph unguided(device, registry, shaders, scene, unguidedDesc, w, h);
+  TimedGraph guided(device, registry, shaders, scene, guidedDesc, w, h);
+  for (int f = 0; f < warmup; ++f) unguided.run(false);
+  for (int f = 0; f < warmup + trainingFrames; ++f) guided.run(false);
+  std::vector<double> ratios;
+  for (int f = 0; f < frames; ++f) {
+    unguided.run(true);
+    guided.run(true);
+    ratios.push_back(guided.lastFrameMs() / unguided.lastFrameMs());
+  }
+  return {unguided.timing(), guided.timing(), median(ratios)};
+}
+
 }  // namespace
 
 FrameTiming measureGraph(Device& device, PassRegistry& registry, ShaderLibrary& shaders,
                          GpuScene& scene, const GraphDesc& desc, uint32_t w, uint32_t h, int warmup,
                          int frames) {
-  GraphOptions options;
-  options.width = w;
-  options.height = h;
-  options.scene = &scene;
-  Graph graph(device, registry, shaders, desc, options);
-  std::vector<double> frame, cpu;
-  std::vector<std::vector<double>> passes(graph.executionOrder().size());
-  for (int f = 0; f < warmup + frames; ++f) {
-    double cpuBefore = processCpuMs();
-    graph.execute();
-    if (f < warmup) continue;
-    cpu.push_back(processCpuMs() - cpuBefore);
-    frame.push_back(graph.lastFrameMs());
-    for (size_t i = 0; i < passes.size(); ++i) passes[i].push_back(graph.lastTimings()[i].ms);
-  }
-  FrameTiming t;
-  t.frameMs = median(frame);
-  t.cpuMs = median(cpu);
-  auto order = graph.executionOrder();
-  for (size_t i = 0; i < order.size(); ++i) t.passMs.push_back({order[i], median(passes[i])});
-  return t;
+  TimedGraph graph(device, registry, shaders, scene, desc, w, h);
+  for (int f = 0; f < warmup + frames; ++f) graph.run(f >= warmup);
+  return graph.timing();
 }
 
 int bench(const CommonOptions& common, const BenchOptions& options) {
@@ -363,8 +405,8 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   guiding << "| scene | size | guided graph | pt frame ms | pg frame ms | PG/PT | pg trace ms | "
              "reproject ms | train ms | pt trace ms |\n|---|---|---|---|---|---|---|---|---|---|\n";
   std::ostringstream guidingCsv;
-  guidingCsv
-      << "scene,size,graph,pt_frame_ms,pg_frame_ms,pg_trace_ms,reproject_ms,train_ms,pt_trace_ms\n";
+  guidingCsv << "scene,size,graph,pt_frame_ms,pg_frame_ms,pg_pt,pg_trace_ms,reproject_ms,train_ms,"
+                "pt_trace_ms\n";
   frames << "| scene | size | frame ms | gbuffer ms | trace ms | tonemap ms "
             "|\n|---|---|---|---|---|---|\n";
   rays << "| scene | triangles | BVH build ms | camera Mrays/s | incoherent Mrays/s "
@@ -480,20 +522,20 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
         lastPeer = result;
       }
       for (const auto& [label, guided] : guidedGraphs) {
-        // The guided twin in the same run, timed once its mixtures have trained (16 frames),
-        // since how often the lobe is sampled changes the trace's cost.
-        FrameTiming g = measureGraph(device, registry, *shaders, gpu, guided, w, h,
-                                     options.warmup + 16, options.frames);
+        // The guided twin in the same run, timed once its mixtures have trained (16 frames).
+        PairedTiming pair = measurePair(device, registry, *shaders, gpu, graph, guided, w, h,
+                                        options.warmup, 16, options.frames);
+        const FrameTiming &u = pair.unguided, &g = pair.guided;
         char row[512];
         std::snprintf(row, sizeof row,
                       "| %s | %s | `%s` | %.2f | %.2f | %.3f | %.2f | %.2f | %.2f | %.2f |\n",
-                      name.c_str(), size.c_str(), label.c_str(), t.frameMs, g.frameMs,
-                      g.frameMs / t.frameMs, g.pass("trace"), g.pass("reproject"), g.pass("train"),
-                      t.pass("trace"));
+                      name.c_str(), size.c_str(), label.c_str(), u.frameMs, g.frameMs, pair.ratio,
+                      g.pass("trace"), g.pass("reproject"), g.pass("train"), u.pass("trace"));
         guiding << row;
-        guidingCsv << name << "," << size << ",\"" << label << "\"," << t.frameMs << ","
-                   << g.frameMs << "," << g.pass("trace") << "," << g.pass("reproject") << ","
-                   << g.pass("train") << "," << t.pass("trace") << "\n";
+        guidingCsv << name << "," << size << ",\"" << label << "\"," << u.frameMs << ","
+                   << g.frameMs << "," << pair.ratio << "," << g.pass("trace") << ","
+                   << g.pass("reproject") << "," << g.pass("train") << "," << u.pass("trace")
+                   << "\n";
         std::fprintf(stderr, "bench: %s %s %s: %.1f ms/frame\n", name.c_str(), size.c_str(),
                      label.c_str(), g.frameMs);
       }
@@ -566,7 +608,10 @@ int bench(const CommonOptions& common, const BenchOptions& options) {
   if (options.guiding) {
     md << "\n## Guiding overhead\n\nEach guided graph (a file in `graphs/`, with the overrides "
           "after its colon) against its unguided twin `graphs/pt.json` in the same run, the "
-          "guided graph timed after 16 training frames. PG/PT is the frame time ratio.\n\n"
+          "guided graph timed after 16 training frames, the two graphs' timed frames "
+          "interleaved. The frame and pass times are medians; PG/PT is the median of the "
+          "ratios of frames timed back to back, so that what else the machine does weighs on "
+          "both alike.\n\n"
        << guiding.str();
   }
   if (!guidedGraphs.empty()) writeFileAtomically(out.string() + "-guiding.csv", guidingCsv.str());
