@@ -352,9 +352,9 @@ vec2 guidingSecondMomentSlope(float pi, float g[GUIDING_MAX_SAMPLES],
 // batch's estimate of the second moment E[f^2 / p^2] of one-sample estimates drawn from the
 // mixture, sum w^2 q / p_mix, against drawing from the BRDF alone, sum w^2 q / p_brdf: a
 // history whose lobes the light has left costs up to 1 / (1 - pi) times the BRDF's variance,
-// one that still fits costs less. The
-// ratio asks whether the lobes help, not merely whether they are likely: a likelihood ratio is
-// carried by the few samples still inside a lobe, which a moved light leaves where they were.
+// one that still fits costs less. The ratio asks whether the lobes help, not merely whether
+// they are likely: a likelihood ratio is carried by the few samples still inside a lobe,
+// which a moved light leaves where they were.
 bool guidingLightingChanged(GuidingState lobes[GUIDING_LOBES], vec2 x[GUIDING_MAX_SAMPLES],
                             float w[GUIDING_MAX_SAMPLES], float brdfPdfs[GUIDING_MAX_SAMPLES],
                             float sourcePdfs[GUIDING_MAX_SAMPLES], uint count, float scale,

@@ -29,58 +29,6 @@
 namespace guidegraph::cli {
 namespace {
 
-// GPU time of the commands `record` writes, from two timestamps.
-double gpuMs(Device& device, const std::function<void(VkCommandBuffer)>& record) {
-  VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
-  info.queryType = VK_QUERY_TYPE_TIMESTAMP;
-  info.queryCount = 2;
-  VkQueryPool pool = VK_NULL_HANDLE;
-  vkCheck(vkCreateQueryPool(device.handle(), &info, nullptr, &pool), "vkCreateQueryPool");
-  device.beginFrame();
-  device.submitAndWait([&](VkCommandBuffer cmd) {
-    vkCmdResetQueryPool(cmd, pool, 0, 2);
-    vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, pool, 0);
-    record(cmd);
-    vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, pool, 1);
-  });
-  uint64_t stamps[2] = {};
-  vkGetQueryPoolResults(device.handle(), pool, 0, 2, sizeof stamps, stamps, sizeof(uint64_t),
-                        VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT);
-  vkDestroyQueryPool(device.handle(), pool, nullptr);
-  return double(stamps[1] - stamps[0]) * device.timestampPeriodNs() * 1e-6;
-}
-
-struct RayRates {
-  double cameraRaysPerSecond = 0, incoherentRaysPerSecond = 0;
-};
-
-RayRates measureRays(Device& device, ShaderLibrary& shaders, GpuScene& scene, uint32_t w,
-                     uint32_t h, int repeats) {
-  ComputeProgram program(device, shaders, "common/bench/rays.comp", scene.defines());
-  HostBuffer hits(device, uint64_t(w) * h * 16);
-  RayBenchConstants constants = rayBenchConstants(scene.scene().camera, w, h);
-  std::vector<double> camera, incoherent;
-  uint64_t origins = 0;
-  for (int r = 0; r < repeats + 1; ++r) {  // the first run warms up (shader JIT, caches)
-    constants.sizeMode.z = 0;
-    program.setConstants(constants);
-    program.set("hits", hits.buffer());
-    scene.bind(program);
-    double ms = gpuMs(device, [&](VkCommandBuffer cmd) { program.dispatch(cmd, w, h); });
-    origins = 0;
-    const float* p = hits.view<float>().data();
-    for (uint64_t i = 0; i < uint64_t(w) * h; ++i) origins += p[4 * i + 3] == 1.0f;
-    constants.sizeMode.z = 1;
-    constants.sizeMode.w = uint32_t(r);
-    program.setConstants(constants);
-    double msIncoherent = gpuMs(device, [&](VkCommandBuffer cmd) { program.dispatch(cmd, w, h); });
-    if (r == 0) continue;
-    camera.push_back(ms);
-    incoherent.push_back(msIncoherent);
-  }
-  return {double(w) * h / (median(camera) * 1e-3), double(origins) / (median(incoherent) * 1e-3)};
-}
-
 // A parameter of the graph's GuidedPathTrace pass: the graph's value, else the schema default,
 // so the peer renders at the depth our trace really uses.
 uint32_t traceParam(const GraphDesc& desc, const PassRegistry& registry, const std::string& name) {

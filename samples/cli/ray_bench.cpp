@@ -2,7 +2,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <functional>
 
+#include "commands.h"
 #include "guidegraph/error.h"
 #include "guidegraph/resource.h"
 
@@ -16,6 +18,35 @@ VkPhysicalDeviceSubgroupProperties subgroupProperties(const Device& device) {
   properties.pNext = &subgroup;
   vkGetPhysicalDeviceProperties2(device.physicalDevice(), &properties);
   return subgroup;
+}
+
+// GPU time of the commands `record` writes, from two timestamps.
+double gpuMs(Device& device, const std::function<void(VkCommandBuffer)>& record) {
+  VkQueryPoolCreateInfo info{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+  info.queryType = VK_QUERY_TYPE_TIMESTAMP;
+  info.queryCount = 2;
+  VkQueryPool pool = VK_NULL_HANDLE;
+  vkCheck(vkCreateQueryPool(device.handle(), &info, nullptr, &pool), "vkCreateQueryPool");
+  device.beginFrame();
+  device.submitAndWait([&](VkCommandBuffer cmd) {
+    vkCmdResetQueryPool(cmd, pool, 0, 2);
+    vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, pool, 0);
+    record(cmd);
+    vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, pool, 1);
+  });
+  uint64_t stamps[2] = {};
+  vkGetQueryPoolResults(device.handle(), pool, 0, 2, sizeof stamps, stamps, sizeof(uint64_t),
+                        VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT);
+  vkDestroyQueryPool(device.handle(), pool, nullptr);
+  return double(stamps[1] - stamps[0]) * device.timestampPeriodNs() * 1e-6;
+}
+
+// The camera rays that hit something (rays.comp's hits, w = 1): the incoherent rays' origins.
+uint64_t cameraHits(HostBuffer& hits, uint64_t pixels) {
+  const float* p = hits.view<float>().data();
+  uint64_t count = 0;
+  for (uint64_t i = 0; i < pixels; ++i) count += p[4 * i + 3] == 1.0f;
+  return count;
 }
 
 // Sums a pass's counters into a LaneUse over the pixels that traced (`traced`).
@@ -47,6 +78,31 @@ glm::vec3 rayBenchCameraDirection(const RayBenchConstants& k, uint32_t x, uint32
   glm::vec2 ndc = (glm::vec2(x, y) + 0.5f) / glm::vec2(k.sizeMode.x, k.sizeMode.y) * 2.0f - 1.0f;
   return glm::normalize(glm::vec3(k.forward) + ndc.x * glm::vec3(k.right) -
                         ndc.y * glm::vec3(k.up));
+}
+
+RayRates measureRays(Device& device, ShaderLibrary& shaders, GpuScene& scene, uint32_t w,
+                     uint32_t h, int repeats) {
+  ComputeProgram program(device, shaders, "common/bench/rays.comp", scene.defines());
+  HostBuffer hits(device, uint64_t(w) * h * 16);
+  RayBenchConstants constants = rayBenchConstants(scene.scene().camera, w, h);
+  std::vector<double> camera, incoherent;
+  uint64_t origins = 0;
+  for (int r = 0; r < repeats + 1; ++r) {  // the first run warms up (shader JIT, caches)
+    constants.sizeMode.z = 0;
+    program.setConstants(constants);
+    program.set("hits", hits.buffer());
+    scene.bind(program);
+    double ms = gpuMs(device, [&](VkCommandBuffer cmd) { program.dispatch(cmd, w, h); });
+    origins = cameraHits(hits, uint64_t(w) * h);
+    constants.sizeMode.z = 1;
+    constants.sizeMode.w = uint32_t(r);
+    program.setConstants(constants);
+    double msIncoherent = gpuMs(device, [&](VkCommandBuffer cmd) { program.dispatch(cmd, w, h); });
+    if (r == 0) continue;
+    camera.push_back(ms);
+    incoherent.push_back(msIncoherent);
+  }
+  return {double(w) * h / (median(camera) * 1e-3), double(origins) / (median(incoherent) * 1e-3)};
 }
 
 bool canMeasureLaneUse(const Device& device, const GpuScene& scene, std::string* why) {
@@ -85,11 +141,8 @@ RayLaneUse measureLaneUse(Device& device, ShaderLibrary& shaders, GpuScene& scen
     program.set("hits", hits.buffer());
     program.set("lanes", lanes.buffer());
     scene.bind(program);
-    uint64_t origins = 0;
-    if (mode == 1) {  // the incoherent rays start at the camera rays' hits
-      const float* p = hits.view<float>().data();
-      for (uint64_t i = 0; i < pixels; ++i) origins += p[4 * i + 3] == 1.0f;
-    }
+    // The incoherent rays start at the camera rays' hits.
+    uint64_t origins = mode == 1 ? cameraHits(hits, pixels) : 0;
     device.submitAndWait([&](VkCommandBuffer cmd) { program.dispatch(cmd, w, h); });
     std::vector<glm::uvec4> counters = lanes.read<glm::uvec4>(pixels);
     if (mode == 0) {

@@ -1,6 +1,6 @@
 // The ray-throughput shader of `guidegraph bench` (passes/common/bench/rays.comp): its camera
-// rays, and how busy its BVH walk keeps the device's SIMD lanes. Lanes of a subgroup run in
-// lockstep, so a walk costs its subgroup as much as its slowest lane's; the busy fractions
+// rays, their rates, and how busy its BVH walk keeps the device's SIMD lanes. Lanes of a subgroup
+// run in lockstep, so a walk costs its subgroup as much as its slowest lane's; the busy fractions
 // say how much of a per-ray tracer's speed (Embree's, Mitsuba's) that leaves on the table.
 #pragma once
 
@@ -24,6 +24,13 @@ struct RayBenchConstants {
 RayBenchConstants rayBenchConstants(const Camera& camera, uint32_t width, uint32_t height);
 // The camera ray through a pixel's centre, as rays.comp computes it.
 glm::vec3 rayBenchCameraDirection(const RayBenchConstants& constants, uint32_t x, uint32_t y);
+
+// Rays per second of the two batches, the medians of `repeats` timed runs after one warm-up.
+struct RayRates {
+  double cameraRaysPerSecond = 0, incoherentRaysPerSecond = 0;
+};
+RayRates measureRays(Device& device, ShaderLibrary& shaders, GpuScene& scene, uint32_t width,
+                     uint32_t height, int repeats);
 
 struct LaneUse {
   double nodeVisitsPerRay = 0, triangleTestsPerRay = 0;  // a ray's own work, mean over rays
