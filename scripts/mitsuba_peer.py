@@ -14,7 +14,8 @@ samples_per_s = width x height x spp / median_s, and cpu_median_s, the process's
 render (all threads), which a busy machine inflates less than wall time.
 
 Rays, as `guidegraph bench` counts ours: one camera ray through each pixel centre (closest
-hit), then one uniformly random direction from each hit (closest hit), each batch traced by
+hit), then one uniformly random direction from each hit (closest hit; the rate counts only
+rays from a hit, as ours does), each batch traced by
 scene.ray_intersect alone (the median of at least 5 batches after 2 warm-up ones):
 camera_rays_per_s and incoherent_rays_per_s per size.
 
@@ -162,13 +163,14 @@ def time_rays(mi, dr, scene, sensor, width, height, repeats):
     warmup = 2  # the first compiles the kernels; rates still climb on the second
     for r in range(warmup + max(repeats, 5)):
         seconds, hits = timed(camera, mi.Bool(True))
+        origins = int(dr.count(hits.is_valid())[0])  # the incoherent rays start at the hits
         sampler.seed(r, count)
         away = hits.spawn_ray(mi.warp.square_to_uniform_sphere(sampler.next_2d()))
         seconds_away, _ = timed(away, hits.is_valid())
         if r >= warmup:
             camera_s.append(seconds)
             incoherent_s.append(seconds_away)
-    return count / statistics.median(camera_s), count / statistics.median(incoherent_s)
+    return count / statistics.median(camera_s), origins / statistics.median(incoherent_s)
 
 
 def parse_sizes(text):
