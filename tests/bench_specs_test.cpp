@@ -68,6 +68,14 @@ TEST(BenchSpecs, ACheckNamesWhatIsWrong) {
               HasSubstr("pass.json: configs[1] (bad)"));
   EXPECT_THAT(errorOf(write("scene.json", quality("", "no-such-scene")), registry),
               HasSubstr("scene.json: scenes[0]: no scene 'no-such-scene'"));
+  EXPECT_THAT(errorOf(write("baseline.json", R"({"scenes": ["cornell-box"], "configs": [
+                            {"name": "pt"}, {"name": "pg", "baseline": "pt-svgf"}]})"),
+                      registry),
+              HasSubstr("baseline.json: configs[1].baseline: no configuration named 'pt-svgf'"));
+  EXPECT_THAT(errorOf(write("seeds.json", R"({"scenes": ["cornell-box"], "seeds": 0,
+                            "configs": [{"name": "pt"}]})"),
+                      registry),
+              HasSubstr("seeds.json: seeds: expected a whole number in [1, 64]"));
   EXPECT_THAT(errorOf(write("ceiling-bad.json",
                             R"({"scenes": ["cornell-box"], "configs": [{"name": "pg",
                             "params": ["trace.maxBounces=0"]}]})"),

@@ -75,6 +75,7 @@ layout(push_constant) uniform Constants {
   uint vplMisWeighted;  // 1: the VPL's Li counts emission found by the first bounce MIS-weighted
   float worldGlossyRoughness;  // below it a world cell's pi is capped by worldGlossyMaxWeight
   float worldGlossyMaxWeight;
+  float guidingOffWeight;  // a learned pi at most this: the pixel or cell is traced unguided
 } pc;
 
 BrdfParams brdfOf(vec3 baseRgb, float metallic, float specular, float roughness) {
@@ -199,7 +200,7 @@ Strategy worldStrategy(Surface s, BsdfParams m, vec3 t, vec3 b) {
     GuidingState state = GuidingState(worldCells.cells[at].moments, worldCells.cells[at].extra);
     if (!guidingStateFinite(state) || state.extra.z < 1.0) return st;
     GuidingLobe lobe = lobeOf(state);
-    if (!(lobe.weight > 0.0 && lobe.weight <= 1.0)) return st;
+    if (!(lobe.weight > pc.guidingOffWeight && lobe.weight <= 1.0)) return st;
     // A cell is shared by every material in it and learns the light arriving, not the BRDF's
     // product with it: where the BRDF is peaked the product follows the BRDF, which then keeps
     // the larger share (as MixtureTrain's glossyMaxWeight does for the first bounce).
@@ -336,7 +337,12 @@ void main() {
       strategy.lobes[j] = lobeOf(state);
       total += strategy.lobes[j].weight;
     }
-    if (usable && total > 0.0 && total <= 1.0) strategy.kind = STRATEGY_GUIDED;
+    // Where training drove pi to its floor the guide removes next to no variance, less than
+    // its cost (evaluating the mixture at every light sample): such pixels trace unguided. The
+    // choice is made from Γ before the frame's samples, so each pixel's estimator stays an
+    // unbiased one (docs/guiding.md, "Guiding that never loses").
+    if (usable && total > max(pc.guidingOffWeight, 0.0) && total <= 1.0)
+      strategy.kind = STRATEGY_GUIDED;
     else strategy = brdfStrategy();
   }
 #endif

@@ -31,6 +31,10 @@ class GuidedPathTrace : public ComputePass {
                "clamp each contribution's largest channel (0: off; biased)");
     s.addFloat("guidingMinRoughness", 0.05, 0.0, 1.0,
                "materials smoother than this sample the BRDF only at the first bounce");
+    s.addFloat("guidingOffWeight", 0.0, 0.0, 0.5,
+               "a pixel (or world cell) whose learned mixing weight pi is at most this traces "
+               "unguided: the guide removes too little variance there to pay for itself (0: "
+               "guide wherever trained)");
     addGuidingLobesParam(s);
     s.addBool("vplMisWeighted", false,
               "the VPL's radiance counts emission hit by the first bounce with its MIS weight "

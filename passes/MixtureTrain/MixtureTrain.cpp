@@ -40,10 +40,14 @@ class MixtureTrain : public ComputePass {
     s.addChoice("rule", "paper", {"paper", "stepwise"},
                 "paper: blend each frame's EM estimate by 0.7^k (k <= kMax); stepwise: online EM "
                 "on averaged sufficient statistics with step (k+1)^-stepExponent");
-    s.addInt("interval", 1, 1, 8,
+    s.addInt("interval", 1, 1, 16,
              "amortised training: each 8x8 tile trains in one frame of this many, the tiles "
              "staggered, and passes its reprojected state on in the others (1: every frame, "
              "the paper)");
+    s.addFloat("freshEpochs", 0.0, 0.0, 1000.0,
+               "with interval > 1, a pixel whose history has trained fewer than this many "
+               "epochs (new, disoccluded or restarted) trains every frame, out of its tile's "
+               "turn too (0: only in turn)");
     s.addChoice("preload", "auto", {"auto", "shared", "direct"},
                 "shared: the workgroup preloads its tile's window into shared memory (the "
                 "paper's); direct: each pixel reads the VPL buffer itself (the same result); "

@@ -1,5 +1,5 @@
 # The command's implementation as a library, so tests can call it (reference cache, bench).
-add_library(guidegraph_cli_lib STATIC commands.cpp bench.cpp compare.cpp quality_bench.cpp reference_cache.cpp flicker_bench.cpp measurement.cpp paths.cpp
+add_library(guidegraph_cli_lib STATIC commands.cpp bench.cpp compare.cpp quality_bench.cpp quality_spec.cpp efficiency.cpp reference_cache.cpp flicker_bench.cpp measurement.cpp paths.cpp
   ceiling_bench.cpp ceiling_fit.cpp peer_export.cpp ray_bench.cpp)
 target_link_libraries(guidegraph_cli_lib PUBLIC guidegraph guidegraph_scene guidegraph_passes)
 target_include_directories(guidegraph_cli_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

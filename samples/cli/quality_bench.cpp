@@ -22,179 +22,12 @@
 #include "guidegraph/registry.h"
 #include "guidegraph/resource.h"
 #include "measurement.h"
+#include "efficiency.h"
+#include "quality_spec.h"
 #include "reference_cache.h"
 
 namespace guidegraph::cli {
 namespace {
-
-struct Config {
-  std::string name, graph, output;
-  std::vector<std::string> params;
-};
-
-// A light that moves while the geometry stays: train on `scene`, switch to the sun of `to` (a
-// description of the same glTF), and score each frame after the switch against `to`'s reference.
-struct LightChange {
-  std::string scene, to;
-  uint32_t frames = 24;         // scored after the switch
-  uint32_t settledFrames = 16;  // of a run trained under `to`'s light: the level to recover to
-  uint32_t runs = 1;            // repetitions with other seeds, averaged frame by frame
-};
-
-struct Spec {
-  std::string name, description;
-  std::optional<LightChange> lightChange;
-  uint32_t width = 160, height = 90, referenceSpp = 1024, warmup = 2, frames = 16, movingFrames = 8;
-  // Frames rendered after the warm-up's reset and before scoring, so temporal state (the
-  // guiding mixtures) is trained; the moving camera trains at the path's start pose.
-  uint32_t trainFrames = 0;
-  float fps = 2.0f;
-  std::vector<std::string> referenceParams;  // overrides of graphs/reference.json
-  // Per-scene reference sample counts where `referenceSpp` is not enough (small scenes with
-  // hard light paths converge slowly but render fast).
-  std::map<std::string, uint32_t> referenceSppByScene;
-  // Cost at larger sizes: these configurations' per-pass GPU times, each size, same run.
-  std::vector<std::string> costSizes, costConfigs;
-  uint32_t costFrames = 5;
-  // A zoomed inset of the reference and the first two configurations (frame, FLIP map), like
-  // the paper's Figure 3: x, y, w, h in pixels of the bench size; empty: none.
-  std::vector<uint32_t> crop;
-  uint32_t cropScale = 4;
-  // Instead of a fixed crop, a window of this size placed per scene where the second
-  // configuration's 1-spp frame has the most less error than the first's (display values).
-  uint32_t autoCropWidth = 0, autoCropHeight = 0;
-  std::vector<std::string> scenes;
-  std::vector<Config> configs;
-};
-
-template <typename T>
-T field(const Json& j, const std::string& file, const std::string& key, T fallback) {
-  if (!j.contains(key)) return fallback;
-  try {
-    return j[key].get<T>();
-  } catch (const std::exception&) {
-    throw Error(file + ": " + key + ": wrong type (expected " +
-                (std::is_same_v<T, std::string> ? "a string" : "a number") + ")");
-  }
-}
-
-Spec loadSpec(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw Error(file.string() + ": cannot open bench spec");
-  Json j;
-  try {
-    j = Json::parse(in);
-  } catch (const Json::parse_error& e) {
-    throw Error(file.string() + ": " + e.what());
-  }
-  std::string f = file.string();
-  Spec s;
-  s.name = field<std::string>(j, f, "name", file.stem().string());
-  s.description = field<std::string>(j, f, "description", "");
-  if (j.contains("size")) {
-    if (!j["size"].is_array() || j["size"].size() != 2)
-      throw Error(f + ": size: expected [width, height]");
-    s.width = j["size"][0].get<uint32_t>();
-    s.height = j["size"][1].get<uint32_t>();
-  }
-  s.referenceSpp = field<uint32_t>(j, f, "referenceSpp", s.referenceSpp);
-  if (j.contains("referenceSppByScene")) {
-    const Json& by = j["referenceSppByScene"];
-    if (!by.is_object()) throw Error(f + ": referenceSppByScene: expected {\"scene\": spp, ...}");
-    for (const auto& [scene, spp] : by.items()) {
-      if (!spp.is_number_unsigned() || spp.get<uint64_t>() == 0 || spp.get<uint64_t>() > 1u << 20)
-        throw Error(f + ": referenceSppByScene." + scene +
-                    ": expected a whole number of samples in [1, 1048576]");
-      s.referenceSppByScene[scene] = spp.get<uint32_t>();
-    }
-  }
-  s.warmup = field<uint32_t>(j, f, "warmup", s.warmup);
-  s.frames = std::max(1u, field<uint32_t>(j, f, "frames", s.frames));
-  s.movingFrames = field<uint32_t>(j, f, "movingFrames", s.movingFrames);
-  s.trainFrames = field<uint32_t>(j, f, "trainFrames", s.trainFrames);
-  s.costFrames = std::max(1u, field<uint32_t>(j, f, "costFrames", s.costFrames));
-  s.cropScale = std::max(1u, field<uint32_t>(j, f, "cropScale", s.cropScale));
-  if (j.contains("autoCrop")) {
-    const Json& c = j["autoCrop"];
-    if (!c.is_array() || c.size() != 2 || !c[0].is_number_unsigned() || !c[1].is_number_unsigned())
-      throw Error(f + ": autoCrop: expected [width, height]");
-    s.autoCropWidth = c[0].get<uint32_t>();
-    s.autoCropHeight = c[1].get<uint32_t>();
-    if (!s.autoCropWidth || !s.autoCropHeight || s.autoCropWidth > s.width ||
-        s.autoCropHeight > s.height || j.contains("crop"))
-      throw Error(f + ": autoCrop: expected a size inside the bench size, and no crop beside it");
-  }
-  if (j.contains("crop")) {
-    const Json& c = j["crop"];
-    if (!c.is_array() || c.size() != 4) throw Error(f + ": crop: expected [x, y, width, height]");
-    for (const auto& v : c) s.crop.push_back(v.get<uint32_t>());
-    if (s.crop[2] == 0 || s.crop[3] == 0 || s.crop[0] + s.crop[2] > s.width ||
-        s.crop[1] + s.crop[3] > s.height)
-      throw Error(f + ": crop: the box must lie inside the bench size");
-  }
-  for (const char* key : {"costSizes", "costConfigs"}) {
-    if (!j.contains(key)) continue;
-    if (!j[key].is_array()) throw Error(f + ": " + key + ": expected an array of strings");
-    for (const auto& v : j[key]) {
-      if (!v.is_string()) throw Error(f + ": " + key + ": expected an array of strings");
-      (std::string(key) == "costSizes" ? s.costSizes : s.costConfigs)
-          .push_back(v.get<std::string>());
-    }
-  }
-  if (j.contains("referenceParams")) {
-    if (!j["referenceParams"].is_array())
-      throw Error(f + ": referenceParams: expected an array of \"pass.name=value\" strings");
-    for (const auto& p : j["referenceParams"]) {
-      if (!p.is_string())
-        throw Error(f + ": referenceParams: expected an array of \"pass.name=value\" strings");
-      s.referenceParams.push_back(p.get<std::string>());
-    }
-  }
-  s.fps = field<float>(j, f, "fps", s.fps);
-  if (!j.contains("scenes") || !j["scenes"].is_array())
-    throw Error(f + ": scenes: expected an array of scene names");
-  for (const auto& name : j["scenes"]) s.scenes.push_back(name.get<std::string>());
-  if (!j.contains("configs") || !j["configs"].is_array() || j["configs"].empty()) {
-    throw Error(f + ": configs: expected a non-empty array");
-  }
-  for (size_t i = 0; i < j["configs"].size(); ++i) {
-    const Json& c = j["configs"][i];
-    std::string path = f + ": configs[" + std::to_string(i) + "]";
-    Config config;
-    config.name = field<std::string>(c, path, "name", "config" + std::to_string(i));
-    config.graph = field<std::string>(c, path, "graph", "pt.json");
-    config.output = field<std::string>(c, path, "output", "trace.color");
-    if (c.contains("params")) {
-      for (const auto& p : c["params"]) config.params.push_back(p.get<std::string>());
-    }
-    s.configs.push_back(config);
-  }
-  if (j.contains("lightChange")) {
-    const Json& c = j["lightChange"];
-    if (!c.is_object() || !c.contains("scene") || !c.contains("to"))
-      throw Error(f + ": lightChange: expected {\"scene\": name, \"to\": name, \"frames\": n}");
-    LightChange l;
-    l.scene = field<std::string>(c, f + ": lightChange", "scene", "");
-    l.to = field<std::string>(c, f + ": lightChange", "to", "");
-    l.frames = field<uint32_t>(c, f + ": lightChange", "frames", l.frames);
-    l.settledFrames = field<uint32_t>(c, f + ": lightChange", "settledFrames", l.settledFrames);
-    l.runs = field<uint32_t>(c, f + ": lightChange", "runs", l.runs);
-    if (l.frames < 4 || l.settledFrames < 1 || l.runs < 1 || l.runs > 64)
-      throw Error(f +
-                  ": lightChange: frames must be at least 4, settledFrames at least 1 and "
-                  "runs within 1..64");
-    s.lightChange = l;
-  }
-  for (const std::string& name : s.costConfigs) {
-    bool known = false;
-    for (const Config& c : s.configs) known = known || c.name == name;
-    if (!known) throw Error(f + ": costConfigs: no configuration named '" + name + "'");
-  }
-  for (const std::string& size : s.costSizes) {
-    parseSize(size, f + ": costSizes");
-  }
-  return s;
-}
 
 // The configuration's graph plus what the bench needs: the reference (loaded from
 // `reference`), an accumulation, the error of this frame and of the mean, and display images.
@@ -474,6 +307,13 @@ struct Summary {
   ErrorMetrics moving;                  // medians over the moving camera's frames
 };
 
+// One seed's static-camera run of every configuration of a scene.
+struct StaticRun {
+  std::vector<Summary> summaries;            // [config]
+  std::vector<std::vector<double>> frameMs;  // [config][scored frame], timed side by side
+  std::vector<double> meanRelMse;            // [config]: the mean over the scored frames
+};
+
 // The images of a scene's strip, left to right, and their captions.
 struct Panels {
   std::vector<std::vector<float>> images;
@@ -541,62 +381,90 @@ double litPixelShare(const std::vector<float>& reference, const std::vector<floa
   return shown > 0 ? double(lit) / double(shown) : 0.0;
 }
 
-// The static camera: warm-up, training, then `frames` scored frames; adds the frame and
-// accumulated rows and this configuration's panels.
-Summary runStaticCamera(const SceneRun& run, const Config& config,
-                        const std::filesystem::path& reference, std::vector<Row>& rows,
-                        Panels& panels) {
+// One seed's static camera for every configuration: warm-up, training, then `frames` scored
+// frames, the configurations' frames executed side by side so each frame's time is taken
+// under the same load as its twins' (this machine's timings drift 1.5x between runs). With
+// `rows` and `panels`, adds the frame and accumulated rows and each configuration's panels.
+StaticRun runStaticCameras(const SceneRun& run, const std::filesystem::path& reference,
+                           uint32_t seed, std::vector<Row>* rows, Panels* panels) {
   const Spec& spec = run.spec;
   Device& device = run.device;
   const std::string& sceneName = run.sceneName;
-  Graph graph(device, run.registry, run.shaders, benchGraph(config, run.registry, reference),
-              run.graphOptions());
-  // The mean starts at the first scored frame: warm-up and training frames are not samples of
-  // the trained configuration, and they would give every configuration trainFrames samples
-  // for free, which equal time would not count.
-  graph.setParam("benchAccumulate", "enabled", false);
-  for (uint32_t f = 0; f < spec.warmup; ++f) graph.execute();
-  graph.reset();
-  for (uint32_t f = 0; f < spec.trainFrames; ++f) graph.execute();
-  graph.setParam("benchAccumulate", "enabled", true);
-  Summary summary{.config = config.name};
-  std::vector<double> frameMs;
-  std::map<std::string, std::vector<double>> passMs;
-  std::vector<ErrorMetrics> frameErrors;
-  std::vector<double> litShares;
+  GraphOptions options = run.graphOptions();
+  options.seed = seed;
+  std::vector<std::unique_ptr<Graph>> graphs;
+  for (const Config& config : spec.configs) {
+    graphs.push_back(std::make_unique<Graph>(device, run.registry, run.shaders,
+                                             benchGraph(config, run.registry, reference), options));
+    // The mean starts at the first scored frame: warm-up and training frames are not samples
+    // of the trained configuration, and they would give every configuration trainFrames
+    // samples for free, which equal time would not count.
+    graphs.back()->setParam("benchAccumulate", "enabled", false);
+  }
+  auto executeAll = [&](uint32_t frames) {
+    for (uint32_t f = 0; f < frames; ++f)
+      for (auto& g : graphs) g->execute();
+  };
+  executeAll(spec.warmup);
+  for (auto& g : graphs) g->reset();
+  executeAll(spec.trainFrames);
+  for (auto& g : graphs) g->setParam("benchAccumulate", "enabled", true);
   const std::vector<float> referenceDisplay =
-      readTexture(device, graph.texture("benchReferenceDisplay.output"));
+      readTexture(device, graphs[0]->texture("benchReferenceDisplay.output"));
+  size_t n = spec.configs.size();
+  StaticRun result;
+  result.frameMs.assign(n, {});
+  result.meanRelMse.assign(n, 0.0);
+  std::vector<std::map<std::string, std::vector<double>>> passMs(n);
+  std::vector<std::vector<ErrorMetrics>> frameErrors(n);
+  std::vector<std::vector<double>> litShares(n);
+  for (size_t c = 0; c < n; ++c) result.summaries.push_back({.config = spec.configs[c].name});
   for (uint32_t f = 0; f < spec.frames; ++f) {
-    graph.execute();
-    litShares.push_back(
-        litPixelShare(referenceDisplay, readTexture(device, graph.texture(config.output))));
-    double ms = 0;
-    for (const PassTiming& t : graph.lastTimings()) {
-      if (isBenchPass(t.pass)) continue;
-      ms += t.ms;
-      passMs[t.pass].push_back(t.ms);
+    for (size_t c = 0; c < n; ++c) {
+      Graph& graph = *graphs[c];
+      const Config& config = spec.configs[c];
+      graph.execute();
+      double ms = 0;
+      for (const PassTiming& t : graph.lastTimings()) {
+        if (isBenchPass(t.pass)) continue;
+        ms += t.ms;
+        passMs[c][t.pass].push_back(t.ms);
+      }
+      result.frameMs[c].push_back(ms);
+      frameErrors[c].push_back(
+          parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
+      result.meanRelMse[c] += frameErrors[c].back().relMse / double(spec.frames);
+      if (!rows) continue;
+      litShares[c].push_back(
+          litPixelShare(referenceDisplay, readTexture(device, graph.texture(config.output))));
+      result.summaries[c].meanAfter.push_back(
+          parseErrorMetrics(readBufferBytes(device, graph.buffer("benchMeanError.metrics"))));
+      rows->push_back({"frame", sceneName, config.name, "static", f, 1, 0, ms,
+                       frameErrors[c].back()});
     }
-    frameMs.push_back(ms);
-    frameErrors.push_back(
-        parseErrorMetrics(readBufferBytes(device, graph.buffer("benchFrameError.metrics"))));
-    summary.meanAfter.push_back(
-        parseErrorMetrics(readBufferBytes(device, graph.buffer("benchMeanError.metrics"))));
-    rows.push_back({"frame", sceneName, config.name, "static", f, 1, 0, ms, frameErrors.back()});
   }
-  summary.frameMs = median(frameMs);
-  for (auto& [p, v] : passMs) summary.passMs[p] = median(v);
-  summary.oneSpp = medianMetrics(frameErrors);
-  summary.litPixels = median(litShares);
-  for (uint32_t k = 1; k <= spec.frames; ++k) {
-    rows.push_back({"accumulated", sceneName, config.name, "static", k - 1, k, k * summary.frameMs,
-                    summary.frameMs, summary.meanAfter[k - 1]});
+  for (size_t c = 0; c < n; ++c) {
+    Summary& summary = result.summaries[c];
+    summary.frameMs = median(result.frameMs[c]);
+    for (auto& [p, v] : passMs[c]) summary.passMs[p] = median(v);
+    summary.oneSpp = medianMetrics(frameErrors[c]);
+    if (!rows) continue;
+    summary.litPixels = median(litShares[c]);
+    for (uint32_t k = 1; k <= spec.frames; ++k) {
+      rows->push_back({"accumulated", sceneName, summary.config, "static", k - 1, k,
+                       k * summary.frameMs, summary.frameMs, summary.meanAfter[k - 1]});
+    }
   }
-  if (panels.images.empty()) panels.images.push_back(referenceDisplay);
-  panels.images.push_back(readTexture(device, graph.texture("benchFrameDisplay.output")));
-  panels.images.push_back(readTexture(device, graph.texture("benchFrameError.errorMap")));
-  panels.names.push_back(config.name + " (1 spp)");
-  panels.names.push_back(config.name + " FLIP");
-  return summary;
+  if (panels) {
+    panels->images.push_back(referenceDisplay);
+    for (size_t c = 0; c < n; ++c) {
+      panels->images.push_back(readTexture(device, graphs[c]->texture("benchFrameDisplay.output")));
+      panels->images.push_back(readTexture(device, graphs[c]->texture("benchFrameError.errorMap")));
+      panels->names.push_back(spec.configs[c].name + " (1 spp)");
+      panels->names.push_back(spec.configs[c].name + " FLIP");
+    }
+  }
+  return result;
 }
 
 // The moving camera: trained at time 0, then one scored frame per reference; the medians.
@@ -666,6 +534,107 @@ void writeSceneTable(std::ostream& md, const SceneRun& run, const std::vector<Su
     }
     md << "\n";
   }
+}
+
+// A configuration's efficiency over its baseline on one scene, over the seeds' runs.
+struct Efficiency {
+  std::string scene, config, baseline;
+  MeanInterval efficiency, relMseGain, timeRatio;  // relMseGain: baseline's relMSE / this
+};
+
+std::vector<Efficiency> efficiencies(const Spec& spec, const std::string& scene,
+                                     const std::vector<StaticRun>& runs) {
+  std::vector<Efficiency> result;
+  for (size_t c = 0; c < spec.configs.size(); ++c) {
+    const Config& config = spec.configs[c];
+    size_t b = size_t(findConfig(spec, config.baseline) - spec.configs.data());
+    std::vector<double> efficiency, gain, time;
+    for (const StaticRun& r : runs) {
+      time.push_back(medianRatio(r.frameMs[c], r.frameMs[b]));
+      gain.push_back(r.meanRelMse[b] / r.meanRelMse[c]);
+      efficiency.push_back(efficiencyOver(r.meanRelMse[b], r.meanRelMse[c], time.back()));
+    }
+    result.push_back({scene, config.name, config.baseline, meanInterval95(efficiency),
+                      meanInterval95(gain), meanInterval95(time)});
+  }
+  return result;
+}
+
+std::string formatInterval(const MeanInterval& m) {
+  char text[96];
+  if (m.n > 1)
+    std::snprintf(text, sizeof text, "%.2f [%.2f, %.2f]", m.mean, m.low, m.high);
+  else
+    std::snprintf(text, sizeof text, "%.2f", m.mean);
+  return text;
+}
+
+void writeEfficiencyTable(std::ostream& md, const Spec& spec, const std::vector<Efficiency>& rows) {
+  md << "\nEfficiency at equal time, (relMSE x ms) of the baseline over this configuration's: "
+     << "relMSE the mean of " << spec.frames << " 1-spp frames, ms the median ratio of frames "
+     << "timed back to back; mean and 95% interval over " << spec.seeds << " seed(s).\n\n"
+     << "| config | over | efficiency | relMSE baseline/this | frame this/baseline | verdict |\n"
+     << "|---|---|---|---|---|---|\n";
+  for (const Efficiency& e : rows) {
+    if (e.config == e.baseline) continue;
+    md << "| " << e.config << " | " << e.baseline << " | " << formatInterval(e.efficiency) << " | "
+       << formatInterval(e.relMseGain) << " | " << formatInterval(e.timeRatio) << " | "
+       << equalTimeVerdict(e.efficiency) << " |\n";
+  }
+}
+
+// The report's first section: in words, whether each configuration pays at equal time.
+void writeEqualTimeSummary(std::ostream& md, const Device& device,
+                           const std::vector<Efficiency>& rows) {
+  md << "\n## Equal time\n\nOn " << device.name()
+     << ", each configuration's efficiency over its baseline ((relMSE x ms) of the baseline "
+        "over its own; above 1 it has less error in the same time):\n\n";
+  for (const Efficiency& e : rows) {
+    if (e.config == e.baseline) continue;
+    char line[320];
+    std::snprintf(line, sizeof line,
+                  "- %s, %s: efficiency %s over %s: %s (relMSE %.2fx lower, frame %.2fx).\n",
+                  e.scene.c_str(), e.config.c_str(), formatInterval(e.efficiency).c_str(),
+                  e.baseline.c_str(), equalTimeVerdict(e.efficiency).c_str(), e.relMseGain.mean,
+                  e.timeRatio.mean);
+    md << line;
+  }
+}
+
+// What compare_grid.py labels the scene's strip with (the strip's panel order: the
+// reference, then each configuration's 1-spp frame and FLIP map).
+void writePanelsJson(const std::filesystem::path& file, const Spec& spec, const Device& device,
+                     const std::string& scene, const std::vector<Summary>& summaries,
+                     const std::vector<Efficiency>& efficiency) {
+  Json j = {{"width", spec.width},  {"height", spec.height},
+            {"scene", scene},       {"device", device.name()},
+            {"configs", Json::array()}};
+  for (size_t c = 0; c < summaries.size(); ++c) {
+    const Efficiency& e = efficiency[c];
+    auto finite = [](double v) { return std::isfinite(v) ? v : 0.0; };
+    j["configs"].push_back({{"name", summaries[c].config},
+                            {"frameMs", summaries[c].frameMs},
+                            {"relMse", summaries[c].oneSpp.relMse},
+                            {"flip", summaries[c].oneSpp.flip},
+                            {"baseline", e.baseline},
+                            {"efficiency", finite(e.efficiency.mean)},
+                            {"efficiencyLow", finite(e.efficiency.low)},
+                            {"efficiencyHigh", finite(e.efficiency.high)},
+                            {"verdict", equalTimeVerdict(e.efficiency)}});
+  }
+  writeFileAtomically(file, j.dump(1));
+}
+
+void writeEfficiencyCsv(const std::filesystem::path& file, const std::vector<Efficiency>& rows) {
+  std::ostringstream csv;
+  csv << "scene,config,baseline,seeds,efficiency,efficiency_low,efficiency_high,relmse_gain,"
+         "time_ratio\n";
+  for (const Efficiency& e : rows) {
+    csv << e.scene << "," << e.config << "," << e.baseline << "," << e.efficiency.n << ","
+        << e.efficiency.mean << "," << e.efficiency.low << "," << e.efficiency.high << ","
+        << e.relMseGain.mean << "," << e.timeRatio.mean << "\n";
+  }
+  writeFileAtomically(file, csv.str());
 }
 
 // Frame times of `costConfigs` at the larger `costSizes` (nothing when the spec has none).
@@ -816,13 +785,14 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
   std::filesystem::path out(outDir);
   std::filesystem::create_directories(out);
   std::vector<Row> rows;
-  std::ostringstream md;
-  md << "# " << spec.name << "\n\n"
+  std::vector<Efficiency> allEfficiency;
+  std::ostringstream head, md;
+  head << "# " << spec.name << "\n\n"
      << spec.description << "\n\nDevice: " << device.name() << ". Size " << spec.width << "x"
      << spec.height << "; references: " << spec.referenceSpp << " spp";
   for (const auto& [scene, spp] : spec.referenceSppByScene)
-    md << " (" << scene << ": " << spp << ")";
-  md << " of graphs/reference.json (cached by input hash). Times are medians of GPU "
+    head << " (" << scene << ": " << spp << ")";
+  head << " of graphs/reference.json (cached by input hash). Times are medians of GPU "
         "timestamps over "
      << spec.frames << " frames after " << spec.warmup << " warm-up frames and " << spec.trainFrames
      << " training frames, for the configuration's own passes. Errors: FLIP (LDR, 67 ppd), "
@@ -836,15 +806,25 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
     SceneRun run{spec, sceneName, *scene, gpu, device, registry, *shaders};
     SceneReferences refs = ensureSceneReferences(run, sceneFile, references);
     Panels panels;
-    std::vector<Summary> summaries;
-    for (const Config& config : spec.configs) {
-      Summary summary = runStaticCamera(run, config, refs.still, rows, panels);
-      if (!refs.moving.empty()) summary.moving = runMovingCamera(run, config, refs.moving, rows);
-      summaries.push_back(summary);
-      std::fprintf(stderr, "bench-quality: %s / %s: %.1f ms, FLIP %.4f\n", sceneName.c_str(),
-                   config.name.c_str(), summary.frameMs, summary.oneSpp.flip);
+    std::vector<StaticRun> seedRuns;
+    for (uint32_t seed = 0; seed < spec.seeds; ++seed) {
+      seedRuns.push_back(runStaticCameras(run, refs.still, seed, seed == 0 ? &rows : nullptr,
+                                          seed == 0 ? &panels : nullptr));
     }
+    std::vector<Summary>& summaries = seedRuns.front().summaries;
+    for (size_t c = 0; c < spec.configs.size(); ++c) {
+      Summary& summary = summaries[c];
+      if (!refs.moving.empty())
+        summary.moving = runMovingCamera(run, spec.configs[c], refs.moving, rows);
+      std::fprintf(stderr, "bench-quality: %s / %s: %.1f ms, FLIP %.4f\n", sceneName.c_str(),
+                   summary.config.c_str(), summary.frameMs, summary.oneSpp.flip);
+    }
+    std::vector<Efficiency> sceneEfficiency = efficiencies(spec, sceneName, seedRuns);
+    allEfficiency.insert(allEfficiency.end(), sceneEfficiency.begin(), sceneEfficiency.end());
     writeSceneTable(md, run, summaries, !refs.moving.empty());
+    writeEfficiencyTable(md, spec, sceneEfficiency);
+    writePanelsJson(out / (spec.name + "-" + sceneName + "-panels.json"), spec, device, sceneName,
+                    summaries, sceneEfficiency);
     writeCostTable(md, run);
     writePanels(md, spec, sceneName, panels, out);
   }
@@ -852,8 +832,13 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
   if (spec.lightChange) benchLightChange(spec, device, registry, *shaders, references, rows, md);
 
   writeCsvAndPlots(md, spec, rows, out);
-  writeFileAtomically(out / (spec.name + ".md"), md.str());
-  std::fputs(md.str().c_str(), stdout);
+  if (!allEfficiency.empty()) {
+    writeEqualTimeSummary(head, device, allEfficiency);
+    writeEfficiencyCsv(out / (spec.name + "-efficiency.csv"), allEfficiency);
+  }
+  std::string report = head.str() + md.str();
+  writeFileAtomically(out / (spec.name + ".md"), report);
+  std::fputs(report.c_str(), stdout);
   return reportValidation(device);
 }
 
