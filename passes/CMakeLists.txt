@@ -25,6 +25,7 @@ guidegraph_add_pass(ErrorMeasure ErrorMeasure/ErrorMeasure.cpp)
 guidegraph_add_pass(SVGF SVGF/SVGF.cpp)
 guidegraph_add_pass(Reproject Reproject/Reproject.cpp)
 guidegraph_add_pass(MixtureTrain MixtureTrain/MixtureTrain.cpp)
+guidegraph_add_pass(MixtureUpdate MixtureUpdate/MixtureUpdate.cpp)
 guidegraph_add_pass(WorldGuide WorldGuide/WorldGuide.cpp)
 guidegraph_add_pass(GuideDebug GuideDebug/GuideDebug.cpp)
 

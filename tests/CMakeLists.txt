@@ -54,6 +54,7 @@ add_executable(guidegraph_tests
   fuzz_regressions_test.cpp
   ceiling_fit_test.cpp
   efficiency_test.cpp
+  mixture_update_test.cpp
   peer_export_test.cpp
 )
 # meshoptimizer's and Draco's encoders write the compressed test files.

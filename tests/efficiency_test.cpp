@@ -1,10 +1,10 @@
 // The efficiency figure's maths (samples/cli/efficiency.h): what bench-quality's equal-time
 // verdicts rest on.
-#include <cmath>
+#include "efficiency.h"
 
 #include <gtest/gtest.h>
 
-#include "efficiency.h"
+#include <cmath>
 
 namespace guidegraph::test {
 namespace {

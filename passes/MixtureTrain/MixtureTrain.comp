@@ -32,7 +32,8 @@ layout(push_constant) uniform Constants {
   GUIDING_TRAINING_CONSTANTS  // the stepwise rule's (guiding.glsl)
 } pc;
 
-#define MIXTURE_VPL_SOURCES posW  // this frame's VPLs were traced from this frame's pixels
+#define MIXTURE_VPLS vpl          // this frame's VPLs...
+#define MIXTURE_VPL_SOURCES posW  // ...traced from this frame's pixels
 #include "MixtureTrain/mixture_training.glsl"
 
 // The pixel's reprojected lobes; false when one of them is not finite.

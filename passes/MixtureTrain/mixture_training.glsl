@@ -10,9 +10,9 @@
 // on x's surface (bench-ceiling's pooling rule) measured worse, fewer samples costing more
 // than mismatched ones (docs/guiding.md).
 //
-// The including shader declares the images normW, baseColor, specRough, the VPL buffer `vpl`,
-// MIXTURE_VPL_SOURCES (the image of the positions the VPLs were traced from) and the push
-// constants named as MixtureTrain's parameters (mixture_train_params.h).
+// The including shader declares the images normW, baseColor, specRough, MIXTURE_VPLS (the
+// VPL buffer that trains), MIXTURE_VPL_SOURCES (the image of the positions its VPLs were traced
+// from) and the push constants named as MixtureTrain's parameters (mixture_train_params.h).
 #ifndef GUIDEGRAPH_MIXTURE_TRAINING_GLSL
 #define GUIDEGRAPH_MIXTURE_TRAINING_GLSL
 
@@ -51,7 +51,7 @@ void preload(ivec2 tileOrigin, ivec2 size) {
       sharedRadiance[i] = vec4(0.0);
       continue;
     }
-    Vpl record = vpl.v[uint(p.y) * uint(size.x) + uint(p.x)];
+    Vpl record = MIXTURE_VPLS.v[uint(p.y) * uint(size.x) + uint(p.x)];
     sharedHit[i] = record.positionPdf;
     sharedRadiance[i] = record.radianceFlags;
     sharedNormal[i] = record.normalPdf;
@@ -75,10 +75,11 @@ uint windowSlot(ivec2 centre, ivec2 offset, ivec2 size) {
   return uint(p.y) * uint(size.x) + uint(p.x);
 }
 vec4 windowRadiance(uint slot) {
-  return slot == kOutsideImage ? vec4(0.0) : vpl.v[slot].radianceFlags;  // flags 0: skipped
+  // Flags 0: skipped.
+  return slot == kOutsideImage ? vec4(0.0) : MIXTURE_VPLS.v[slot].radianceFlags;
 }
-vec4 windowHit(uint slot) { return vpl.v[slot].positionPdf; }
-vec4 windowNormal(uint slot) { return vpl.v[slot].normalPdf; }
+vec4 windowHit(uint slot) { return MIXTURE_VPLS.v[slot].positionPdf; }
+vec4 windowNormal(uint slot) { return MIXTURE_VPLS.v[slot].normalPdf; }
 vec3 windowSource(uint slot, ivec2 size) {
   return imageLoad(MIXTURE_VPL_SOURCES, ivec2(slot % uint(size.x), slot / uint(size.x))).xyz;
 }

@@ -61,7 +61,8 @@ MeanInterval meanInterval95(const std::vector<double>& values) {
 
 std::string equalTimeVerdict(const MeanInterval& e) {
   if (!std::isfinite(e.mean)) return "not measured";
-  if (e.n <= 1) return e.mean > 1.0 ? "pays at equal time (one run)" : "loses at equal time (one run)";
+  if (e.n <= 1)
+    return e.mean > 1.0 ? "pays at equal time (one run)" : "loses at equal time (one run)";
   if (e.low > 1.0) return "pays at equal time";
   if (e.high < 1.0) return "loses at equal time";
   return "even within noise";

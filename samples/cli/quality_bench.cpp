@@ -14,6 +14,7 @@
 #include "ErrorMeasure/error_measure.h"
 #include "commands.h"
 #include "common/all_passes.h"
+#include "efficiency.h"
 #include "guidegraph/device.h"
 #include "guidegraph/error.h"
 #include "guidegraph/gpu_scene.h"
@@ -22,7 +23,6 @@
 #include "guidegraph/registry.h"
 #include "guidegraph/resource.h"
 #include "measurement.h"
-#include "efficiency.h"
 #include "quality_spec.h"
 #include "reference_cache.h"
 
@@ -439,8 +439,8 @@ StaticRun runStaticCameras(const SceneRun& run, const std::filesystem::path& ref
           litPixelShare(referenceDisplay, readTexture(device, graph.texture(config.output))));
       result.summaries[c].meanAfter.push_back(
           parseErrorMetrics(readBufferBytes(device, graph.buffer("benchMeanError.metrics"))));
-      rows->push_back({"frame", sceneName, config.name, "static", f, 1, 0, ms,
-                       frameErrors[c].back()});
+      rows->push_back(
+          {"frame", sceneName, config.name, "static", f, 1, 0, ms, frameErrors[c].back()});
     }
   }
   for (size_t c = 0; c < n; ++c) {
@@ -606,8 +606,10 @@ void writeEqualTimeSummary(std::ostream& md, const Device& device,
 void writePanelsJson(const std::filesystem::path& file, const Spec& spec, const Device& device,
                      const std::string& scene, const std::vector<Summary>& summaries,
                      const std::vector<Efficiency>& efficiency) {
-  Json j = {{"width", spec.width},  {"height", spec.height},
-            {"scene", scene},       {"device", device.name()},
+  Json j = {{"width", spec.width},
+            {"height", spec.height},
+            {"scene", scene},
+            {"device", device.name()},
             {"configs", Json::array()}};
   for (size_t c = 0; c < summaries.size(); ++c) {
     const Efficiency& e = efficiency[c];
@@ -788,16 +790,17 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
   std::vector<Efficiency> allEfficiency;
   std::ostringstream head, md;
   head << "# " << spec.name << "\n\n"
-     << spec.description << "\n\nDevice: " << device.name() << ". Size " << spec.width << "x"
-     << spec.height << "; references: " << spec.referenceSpp << " spp";
+       << spec.description << "\n\nDevice: " << device.name() << ". Size " << spec.width << "x"
+       << spec.height << "; references: " << spec.referenceSpp << " spp";
   for (const auto& [scene, spp] : spec.referenceSppByScene)
     head << " (" << scene << ": " << spp << ")";
   head << " of graphs/reference.json (cached by input hash). Times are medians of GPU "
-        "timestamps over "
-     << spec.frames << " frames after " << spec.warmup << " warm-up frames and " << spec.trainFrames
-     << " training frames, for the configuration's own passes. Errors: FLIP (LDR, 67 ppd), "
-        "HDR-FLIP, relMSE (eps 0.01), against the reference.\n\nRegenerate with:\n\n```\n"
-     << "build/bin/guidegraph bench-quality " << specFile << " --out " << outDir << "\n```\n";
+          "timestamps over "
+       << spec.frames << " frames after " << spec.warmup << " warm-up frames and "
+       << spec.trainFrames
+       << " training frames, for the configuration's own passes. Errors: FLIP (LDR, 67 ppd), "
+          "HDR-FLIP, relMSE (eps 0.01), against the reference.\n\nRegenerate with:\n\n```\n"
+       << "build/bin/guidegraph bench-quality " << specFile << " --out " << outDir << "\n```\n";
 
   for (const std::string& sceneName : spec.scenes) {
     std::filesystem::path sceneFile = sceneFileOf(sceneName);
