@@ -241,11 +241,21 @@ TEST(ShippedGraphs, TwinsDifferOnlyInTheirSwitches) {
       EXPECT_EQ(graph["passes"][name], pass) << variant << ".json: pass " << name;
     }
   }
+  // pg_separate.json is pg.json with the two passes MixtureUpdate fuses (Reproject before the
+  // trace, MixtureTrain after it): the same training and trace, pass for pass.
+  Json separate = withoutSwitches(shippedGraphJson("pg_separate"));
+  EXPECT_EQ(separate["passes"]["train"]["type"], "MixtureTrain");
+  EXPECT_EQ(separate["passes"]["reproject"]["type"], "Reproject");
+  for (const char* name : {"gbuffer", "train", "trace", "tonemap"}) {
+    EXPECT_EQ(separate["passes"][name].value("params", Json::object()),
+              base["passes"][name].value("params", Json::object()))
+        << "pg_separate.json: pass " << name;
+  }
 }
 
 // Parameter overrides giving every guiding pass of pg.json `lobes` Gaussians.
 std::vector<std::tuple<std::string, std::string, Json>> withLobes(int lobes) {
-  return {{"reproject", "lobes", lobes}, {"trace", "lobes", lobes}, {"train", "lobes", lobes}};
+  return {{"trace", "lobes", lobes}, {"train", "lobes", lobes}};
 }
 
 class GuidedGraph : public GraphTest {
@@ -274,8 +284,8 @@ TEST_F(GuidedGraph, LobeCountsMustAgree) {
     return std::string("no error");
   };
   EXPECT_THAT(message({{"train", "lobes", 2}}),
-              ::testing::HasSubstr("pg.json: edges[16]: layer mismatch: 'reproject.moments' has 1 "
-                                   "array layers but 'train.moments' expects 2"));
+              ::testing::HasSubstr("pg.json: edges[10]: layer mismatch: 'train.mixtureMoments' has "
+                                   "2 array layers but 'trace.mixtureMoments' expects 1"));
   auto paper = withLobes(2);
   paper.push_back({"train", "rule", "paper"});
   EXPECT_THAT(message(paper), ::testing::HasSubstr("lobes > 1 needs rule \"stepwise\""));
@@ -287,10 +297,9 @@ TEST_F(GuidedGraph, UnguidedTwinCullsTheMixturePasses) {
   GpuScene scene(device, providedScene("cornell-box"));
   auto pt = build(scene, shippedGraph("pt", {}), 8, 8);
   auto pg = build(scene, shippedGraph("pg", {}), 8, 8);
-  EXPECT_THAT(pt->culledPasses(), ::testing::UnorderedElementsAre("reproject", "train"));
+  EXPECT_THAT(pt->culledPasses(), ::testing::UnorderedElementsAre("train"));
   EXPECT_THAT(pg->culledPasses(), ::testing::IsEmpty());
-  EXPECT_THAT(pg->executionOrder(),
-              ::testing::ElementsAre("gbuffer", "reproject", "trace", "train", "tonemap"));
+  EXPECT_THAT(pg->executionOrder(), ::testing::ElementsAre("gbuffer", "train", "trace", "tonemap"));
 }
 
 // Before any epoch is trained (k = 0 everywhere) the guided tracer samples the BRDF only, so
@@ -317,19 +326,28 @@ TEST_F(GuidedGraph, FirstFrameEqualsTheUnguidedFrame) {
 }
 
 // Amortised training (train.interval 2): each 8x8 tile trains in every other frame, the tiles
-// staggered, and keeps its state otherwise; so after 5 frames every lit pixel has k = 3 or 2
-// (tiles of both phases, one k per tile), where every frame's training gives k = 5; the kept
-// states stay finite.
+// staggered, and keeps its state otherwise; so after 6 frames (5 of them training, on the
+// VPLs of frames 0 to 4) every lit pixel has k = 3 or 2 (tiles of both phases, one k per
+// tile), where every frame's training gives k = 5. With freshEpochs 3 a pixel trains every
+// frame until k = 3, then in turn: k = 4 everywhere. The kept states stay finite.
 TEST_F(GuidedGraph, AmortisedTrainingTrainsEachTileInTurn) {
   GpuScene scene(device, providedScene("cornell-box"));
   constexpr uint32_t kSize = 32;
-  for (int interval : {1, 2}) {
-    SCOPED_TRACE("interval " + std::to_string(interval));
+  struct Schedule {
+    int interval;
+    double freshEpochs;
+    std::set<float> ks;
+  };
+  for (const Schedule& schedule :
+       {Schedule{1, 0.0, {5.0f}}, Schedule{2, 0.0, {2.0f, 3.0f}}, Schedule{2, 3.0, {4.0f}}}) {
+    SCOPED_TRACE("interval " + std::to_string(schedule.interval) + ", freshEpochs " +
+                 std::to_string(schedule.freshEpochs));
     auto pg = build(scene,
                     shippedGraph("pg", {"train.mixtureState", "gbuffer.posW"},
-                                 {{"train", "interval", interval}}),
+                                 {{"train", "interval", schedule.interval},
+                                  {"train", "freshEpochs", schedule.freshEpochs}}),
                     kSize, kSize);
-    for (int f = 0; f < 5; ++f) pg->execute();
+    for (int f = 0; f < 6; ++f) pg->execute();
     std::vector<float> state = readTexture(device, pg->texture("train.mixtureState"));
     std::vector<float> pos = readTexture(device, pg->texture("gbuffer.posW"));
     std::map<uint32_t, std::set<float>> kByTile;
@@ -346,10 +364,7 @@ TEST_F(GuidedGraph, AmortisedTrainingTrainsEachTileInTurn) {
       EXPECT_EQ(k.size(), 1u) << "tile " << tile << " trained in part";
       ks.insert(k.begin(), k.end());
     }
-    if (interval == 1)
-      EXPECT_EQ(ks, (std::set<float>{5.0f}));
-    else
-      EXPECT_EQ(ks, (std::set<float>{2.0f, 3.0f}));
+    EXPECT_EQ(ks, schedule.ks);
   }
 }
 
@@ -366,7 +381,7 @@ TEST_F(GuidedGraph, SharedAndDirectWindowReadsTrainAlike) {
     for (int i = 0; i < 2; ++i) {
       auto pg =
           build(scene,
-                shippedGraph("pg", {"train.mixtureMoments", "train.mixtureState"},
+                shippedGraph("pg_separate", {"train.mixtureMoments", "train.mixtureState"},
                              {{"train", "preload", preloads[i]}, {"train", "window", window}}),
                 27, 21);
       for (int f = 0; f < 4; ++f) pg->execute();
@@ -404,14 +419,15 @@ TEST_F(GuidedGraph, WorldGlossyCapActsAtEveryGlossyVertex) {
   EXPECT_TRUE(differs) << "the world guide never sampled a glossy vertex at the default cap";
 }
 
-// A static camera keeps every pixel's history: after 12 frames k has counted every frame (the
-// stepwise rule of pg.json) or reached kMax (the paper's rule) wherever there is geometry that
-// received light, and pi stays within its bounds (pg.json caps it at 0.75).
+// A static camera keeps every pixel's history: trained every frame (interval 1), after 12
+// frames k has counted every frame but the first, which has no VPLs of a previous frame to
+// train on (the stepwise rule of pg.json), or reached kMax (the paper's rule), wherever there
+// is geometry that received light, and pi stays within its bounds (pg.json caps it at 0.75).
 TEST_F(GuidedGraph, StaticCameraKeepsAndTrainsHistory) {
   GpuScene scene(device, providedScene("cornell-box"));
   for (bool paperRule : {false, true}) {
     SCOPED_TRACE(paperRule ? "the paper's rule" : "pg.json's rule");
-    std::vector<std::tuple<std::string, std::string, Json>> params;
+    std::vector<std::tuple<std::string, std::string, Json>> params{{"train", "interval", 1}};
     if (paperRule) params.push_back({"train", "rule", "paper"});
     auto pg =
         build(scene, shippedGraph("pg", {"train.mixtureState", "gbuffer.posW"}, params), 32, 32);
@@ -425,7 +441,7 @@ TEST_F(GuidedGraph, StaticCameraKeepsAndTrainsHistory) {
       EXPECT_LE(pi, paperRule ? 0.95f : 0.75f * 1.001f) << "pg.json's train.maxWeight is 0.75";
       if (pos[4 * i + 3] == 0.0f) continue;
       ++geometry;
-      trained += k == (paperRule ? 10.0f : 12.0f);
+      trained += k == (paperRule ? 10.0f : 11.0f);
     }
     ASSERT_GT(geometry, 500u);
     EXPECT_GE(trained, geometry * 95 / 100);
@@ -433,8 +449,8 @@ TEST_F(GuidedGraph, StaticCameraKeepsAndTrainsHistory) {
 }
 
 // A wider training window (7x7, 9x9: up to 25 lit VPLs batched, the dark ones counted) trains
-// every lit pixel every frame with pi in range and nothing non-finite; other sizes are refused
-// by name.
+// every lit pixel every frame (interval 1) with pi in range and nothing non-finite; other sizes are
+// refused by name.
 TEST_F(GuidedGraph, WiderWindowsTrainAndOtherSizesAreRefused) {
   GpuScene scene(device, providedScene("cornell-box"));
   for (int window : {7, 9}) {
@@ -442,7 +458,7 @@ TEST_F(GuidedGraph, WiderWindowsTrainAndOtherSizesAreRefused) {
     auto pg =
         build(scene,
               shippedGraph("pg", {"train.mixtureState", "train.mixtureMoments", "gbuffer.posW"},
-                           {{"train", "window", window}}),
+                           {{"train", "window", window}, {"train", "interval", 1}}),
               32, 32);
     for (int f = 0; f < 12; ++f) pg->execute();
     std::vector<float> state = readTexture(device, pg->texture("train.mixtureState"));
@@ -458,7 +474,7 @@ TEST_F(GuidedGraph, WiderWindowsTrainAndOtherSizesAreRefused) {
       EXPECT_LE(pi, 0.75f * 1.001f);
       if (pos[4 * i + 3] == 0.0f) continue;
       ++geometry;
-      trained += state[4 * i + 2] == 12.0f;
+      trained += state[4 * i + 2] == 11.0f;  // every frame but the first
     }
     ASSERT_GT(geometry, 500u);
     EXPECT_GE(trained, geometry * 95 / 100);
@@ -467,7 +483,7 @@ TEST_F(GuidedGraph, WiderWindowsTrainAndOtherSizesAreRefused) {
     build(scene, shippedGraph("pg", {}, {{"train", "window", 6}}), 8, 8);
     ADD_FAILURE() << "window 6 was accepted";
   } catch (const Error& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("MixtureTrain.window: expected 5, 7 or 9, got 6"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("MixtureUpdate.window: expected 5, 7 or 9, got 6"));
   }
 }
 
@@ -477,10 +493,11 @@ TEST_F(GuidedGraph, GlossyHistoryRestartsWhenTheViewTurns) {
   auto scene = providedScene("cornell-box");
   GpuScene gpu(device, scene);
   auto trainedAfterMove = [&](double glossyRoughness) {
-    auto pg = build(gpu,
-                    shippedGraph("pg", {"train.mixtureState", "gbuffer.posW"},
-                                 {{"reproject", "glossyRoughness", glossyRoughness}}),
-                    32, 32);
+    auto pg = build(
+        gpu,
+        shippedGraph("pg", {"train.mixtureState", "gbuffer.posW"},
+                     {{"train", "glossyRoughness", glossyRoughness}, {"train", "interval", 1}}),
+        32, 32);
     Camera c = scene->camera;
     for (int f = 0; f < 12; ++f) pg->execute();
     // One unit sideways: the box (5.5 units wide, 8 to 14 away) turns by 4 to 7 degrees.

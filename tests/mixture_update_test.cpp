@@ -22,7 +22,8 @@ std::string separateGraph(const std::string& trainParams) {
     "trace": { "type": "GuidedPathTrace", "params": { "guiding": true, "maxBounces": 2 } },
     "train": { "type": "MixtureTrain", "params": )" +
          trainParams + R"( } },
-  "edges": [)" + kGBufferEdges +
+  "edges": [)" +
+         kGBufferEdges +
          R"(
     ["gbuffer.mvec", "reproject.mvec"], ["gbuffer.posW", "reproject.posW"],
     ["gbuffer.normW", "reproject.normW"], ["gbuffer.specRough", "reproject.specRough"],
@@ -43,16 +44,17 @@ std::string fusedGraph(const std::string& trainParams) {
     "update": { "type": "MixtureUpdate", "params": )" +
          trainParams + R"( },
     "trace": { "type": "GuidedPathTrace", "params": { "guiding": true, "maxBounces": 2 } } },
-  "edges": [)" + kGBufferEdges +
+  "edges": [)" +
+         kGBufferEdges +
          R"(
     ["gbuffer.mvec", "update.mvec"], ["gbuffer.posW", "update.posW"],
     ["gbuffer.normW", "update.normW"], ["gbuffer.baseColor", "update.baseColor"],
     ["gbuffer.specRough", "update.specRough"],
-    ["update.moments", "trace.mixtureMoments"], ["update.state", "trace.mixtureState"]],
-  "history": [["update.moments", "update.prevMoments"], ["update.state", "update.prevState"],
+    ["update.mixtureMoments", "trace.mixtureMoments"], ["update.mixtureState", "trace.mixtureState"]],
+  "history": [["update.mixtureMoments", "update.prevMoments"], ["update.mixtureState", "update.prevState"],
     ["gbuffer.posW", "update.prevPosW"], ["gbuffer.normW", "update.prevNormW"],
     ["trace.vpl", "update.prevVpl"]],
-  "outputs": ["trace.color", "update.moments", "update.state"]})";
+  "outputs": ["trace.color", "update.mixtureMoments", "update.mixtureState"]})";
 }
 
 class MixtureUpdatePass : public GraphTest {
@@ -86,8 +88,8 @@ TEST_F(MixtureUpdatePass, TrainsAsReprojectAndMixtureTrainOneFrameLater) {
       ASSERT_EQ(readTexture(device, fused->texture("trace.color")),
                 readTexture(device, separate->texture("trace.color")))
           << "frame " << f;
-      std::vector<float> fusedState = readTexture(device, fused->texture("update.moments"));
-      std::vector<float> s = readTexture(device, fused->texture("update.state"));
+      std::vector<float> fusedState = readTexture(device, fused->texture("update.mixtureMoments"));
+      std::vector<float> s = readTexture(device, fused->texture("update.mixtureState"));
       fusedState.insert(fusedState.end(), s.begin(), s.end());
       if (f > 0) {
         ASSERT_EQ(fusedState, trainedLastFrame) << "frame " << f;

@@ -27,6 +27,9 @@ class WorldGuide : public RenderPass {
              "normal bins per cube-face side (1: six, one per axis direction)");
     s.addInt("probes", 8, 1, 64, "slots tried per key (linear probing)");
     s.addInt("maxAge", 64, 1, 1 << 20, "frames a cell that no sample reaches is kept");
+    s.addInt("sampleInterval", 1, 1, 16,
+             "amortised training: the trace's samples are binned in runs of 64, each run in one "
+             "frame of this many, staggered (1: every sample every frame)");
     addStepwiseTrainingParams(s, "",
                               {.priorStrength = 0.1,
                                .fitVariance = true,

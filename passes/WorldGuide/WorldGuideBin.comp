@@ -19,6 +19,10 @@ layout(binding = 2, std430) writeonly buffer Batches { uvec4 b[]; } batches;
 void main() {
   uint i = gl_GlobalInvocationID.x;
   if (i >= pc.samples) return;
+  // Amortised: a workgroup's samples (about 21 neighbouring pixels' vertices) bin in one frame
+  // of sampleInterval, staggered along the image; the cells learn from the rest of the image
+  // in the other frames. Whole workgroups skip, so no lane idles beside one that bins.
+  if (pc.sampleInterval > 1u && (gl_WorkGroupID.x + pc.frame) % pc.sampleInterval != 0u) return;
   WorldSample s = samples.s[i];
   float sourcePdf = s.directionWeight.w;
   float weight = s.directionWeight.y;

@@ -11,5 +11,6 @@ layout(push_constant) uniform Constants {
   float cellSize;  // world units
   uint frame;      // this frame's number, from 1
   uint samples;    // samples in the trace's buffer
+  uint sampleInterval;  // each workgroup's samples are binned in one frame of this many
   GUIDING_TRAINING_CONSTANTS  // the stepwise rule's (guiding.glsl)
 } pc;
