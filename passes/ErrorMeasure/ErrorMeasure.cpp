@@ -98,6 +98,9 @@ class ErrorMeasure : public RenderPass {
     ParamSchema s;
     s.addChoice("metric", "flip", {"flip", "hdrflip", "relmse", "mse"},
                 "the metric the error map shows (all four are computed every frame)");
+    s.addBool("enabled", true,
+              "when false the pass does no work and its outputs keep their last values (a "
+              "bench's warm-up and training frames, which nobody scores)");
     s.addFloat("pixelsPerDegree", flipPixelsPerDegree(0.7, 3840.0, 0.7), 1.0, 1000.0,
                "viewing condition for FLIP: pixels per degree of visual angle (default: 0.7 m "
                "from a 0.7 m wide 3840-pixel display, as the FLIP reference)")
@@ -165,6 +168,7 @@ class ErrorMeasure : public RenderPass {
   }
 
   void execute(ExecuteContext& ctx) override {
+    if (!params().getBool("enabled")) return;
     bool automatic = params().getString("hdrExposureRange") == "auto";
     float start = params().getFloat("startExposure"), stop = params().getFloat("stopExposure");
     if (!automatic && start > stop) {

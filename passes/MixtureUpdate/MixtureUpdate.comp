@@ -21,8 +21,8 @@ layout(binding = 6, rgba32f) uniform readonly image2D prevNormW;
 layout(binding = 7, rgba32f) uniform readonly GUIDING_IMAGE prevMoments;
 layout(binding = 8, rgba32f) uniform readonly GUIDING_IMAGE prevState;
 layout(binding = 9, std430) readonly buffer PrevVpls { Vpl v[]; } prevVpl;
-layout(binding = 10, rgba32f) uniform writeonly GUIDING_IMAGE moments;
-layout(binding = 11, rgba32f) uniform writeonly GUIDING_IMAGE state;
+layout(binding = 10, rgba32f) uniform writeonly GUIDING_IMAGE mixtureMoments;
+layout(binding = 11, rgba32f) uniform writeonly GUIDING_IMAGE mixtureState;
 
 // Named as the pass's parameters (Reproject's and MixtureTrain's, one glossyRoughness for
 // both), which fill them; historyValid is the pass's.
@@ -53,8 +53,8 @@ layout(push_constant) uniform Constants {
 
 void store(ivec2 pixel, GuidingState lobes[GUIDING_LOBES]) {
   for (int j = 0; j < GUIDING_LOBES; ++j) {
-    imageStore(moments, GUIDING_TEXEL(pixel, j), lobes[j].moments);
-    imageStore(state, GUIDING_TEXEL(pixel, j), lobes[j].extra);
+    imageStore(mixtureMoments, GUIDING_TEXEL(pixel, j), lobes[j].moments);
+    imageStore(mixtureState, GUIDING_TEXEL(pixel, j), lobes[j].extra);
   }
 }
 

@@ -30,9 +30,10 @@ class MixtureUpdate : public ComputePass {
     guidingPort(r.addInput("prevState", "last frame's E[XY], pi, k, w (history edge)"), params());
     r.addInputBuffer("prevVpl", "last frame's VPL buffer, the trace's (history edge)");
     guidingPort(
-        r.addOutput("moments", "E[X], E[Y], E[X^2], E[Y^2], trained, in this frame's frames"),
+        r.addOutput("mixtureMoments",
+                    "trained E[X], E[Y], E[X^2], E[Y^2], in this frame's hemisphere frames"),
         params());
-    guidingPort(r.addOutput("state", "E[XY], pi, k, mean weight"), params());
+    guidingPort(r.addOutput("mixtureState", "trained E[XY], pi, k, mean weight"), params());
   }
 
   void addDefines(const CompileContext&, ShaderDefines& defines) const override {

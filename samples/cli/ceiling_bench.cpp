@@ -311,12 +311,13 @@ int benchCeiling(const CommonOptions& common, const std::string& specFile,
       applyParams(desc, config.params, registry);
       bool hasTrain = false, hasTrace = false;
       for (const GraphDesc::Pass& p : desc.passes) {
-        hasTrain = hasTrain || (p.name == "train" && p.type == "MixtureTrain");
+        hasTrain = hasTrain ||
+                   (p.name == "train" && (p.type == "MixtureTrain" || p.type == "MixtureUpdate"));
         hasTrace = hasTrace || (p.name == "trace" && p.type == "GuidedPathTrace");
       }
       if (!hasTrain || !hasTrace)
         throw Error(specFile + ": configs[" + std::to_string(c) + "].graph: " + config.graph +
-                    " needs a GuidedPathTrace 'trace' and a MixtureTrain 'train'");
+                    " needs a GuidedPathTrace 'trace' and a MixtureTrain or MixtureUpdate 'train'");
       desc.outputs.push_back({"train", "mixtureMoments", "bench-ceiling output"});
       desc.outputs.push_back({"train", "mixtureState", "bench-ceiling output"});
       // Another seed: the training's random streams must not repeat the probe's, which scores

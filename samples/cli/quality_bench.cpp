@@ -400,6 +400,10 @@ StaticRun runStaticCameras(const SceneRun& run, const std::filesystem::path& ref
     // of the trained configuration, and they would give every configuration trainFrames
     // samples for free, which equal time would not count.
     graphs.back()->setParam("benchAccumulate", "enabled", false);
+    // Nobody scores the warm-up and training frames: the error passes (FLIP and HDR-FLIP at
+    // every exposure) would be most of the bench's time.
+    graphs.back()->setParam("benchFrameError", "enabled", false);
+    graphs.back()->setParam("benchMeanError", "enabled", false);
   }
   auto executeAll = [&](uint32_t frames) {
     for (uint32_t f = 0; f < frames; ++f)
@@ -408,7 +412,11 @@ StaticRun runStaticCameras(const SceneRun& run, const std::filesystem::path& ref
   executeAll(spec.warmup);
   for (auto& g : graphs) g->reset();
   executeAll(spec.trainFrames);
-  for (auto& g : graphs) g->setParam("benchAccumulate", "enabled", true);
+  for (auto& g : graphs) {
+    g->setParam("benchAccumulate", "enabled", true);
+    g->setParam("benchFrameError", "enabled", true);
+    g->setParam("benchMeanError", "enabled", rows != nullptr);  // the tables' seed only
+  }
   const std::vector<float> referenceDisplay =
       readTexture(device, graphs[0]->texture("benchReferenceDisplay.output"));
   size_t n = spec.configs.size();
