@@ -65,7 +65,7 @@ def main(argv):
     fig.colorbar(cm.ScalarMappable(norm=colors.Normalize(0, 1), cmap="magma"), ax=axes[:, 1],
                  shrink=0.6, label="FLIP")
     tmp = argv[3] + ".tmp.png"
-    fig.savefig(tmp, dpi=100)
+    fig.savefig(tmp, dpi=100, bbox_inches="tight")
     os.replace(tmp, argv[3])
 
 

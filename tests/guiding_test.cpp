@@ -368,6 +368,53 @@ TEST_F(GuidedGraph, AmortisedTrainingTrainsEachTileInTurn) {
   }
 }
 
+// Amortised training (pg.json: each tile in one frame of 8 once its history is 8 epochs old)
+// is the same training spread over more frames: on a static scene, after 96 frames its
+// pixels have trained about 19 epochs (8 in a row, then one in 8), and they hold the mixture
+// that training every tile every frame holds after as many epochs (20 frames). Over the lit
+// pixels: pi's mean within 0.03 of full training's, the lobes' mean positions in the square
+// within 0.02 on average, and per pixel (two noisy online fits) a median distance under
+// 0.08, a tenth of the square. A schedule that froze the settled pixels, or trained them on
+// another frame's VPLs or pixels, would not.
+TEST_F(GuidedGraph, AmortisedTrainingConvergesToFullTraining) {
+  GpuScene scene(device, providedScene("cornell-box"));
+  constexpr uint32_t kSize = 32;
+  std::vector<float> state[2], moments[2];
+  for (int amortised = 0; amortised < 2; ++amortised) {
+    std::vector<std::tuple<std::string, std::string, Json>> params;
+    if (!amortised) params = {{"train", "interval", 1}, {"train", "freshEpochs", 0.0}};
+    auto pg =
+        build(scene, shippedGraph("pg", {"train.mixtureState", "train.mixtureMoments"}, params),
+              kSize, kSize);
+    for (int f = 0; f < (amortised ? 96 : 20); ++f) pg->execute();
+    state[amortised] = readTexture(device, pg->texture("train.mixtureState"));
+    moments[amortised] = readTexture(device, pg->texture("train.mixtureMoments"));
+  }
+  double piSum[2] = {0, 0}, meanX[2] = {0, 0}, meanY[2] = {0, 0};
+  std::vector<double> distances;
+  size_t lit = 0;
+  for (size_t i = 0; i < state[0].size() / 4; ++i) {
+    // k: 19 for full training; 18 to 20 amortised (where the tile's turns fall).
+    bool trainedBoth =
+        state[0][4 * i + 2] == 19.0f && std::abs(state[1][4 * i + 2] - 19.0f) <= 1.0f;
+    if (!trainedBoth || !(state[0][4 * i + 3] > 0.0f)) continue;  // k, mean weight
+    ++lit;
+    for (int a = 0; a < 2; ++a) {
+      piSum[a] += state[a][4 * i + 1];
+      meanX[a] += moments[a][4 * i + 0];
+      meanY[a] += moments[a][4 * i + 1];
+    }
+    distances.push_back(std::hypot(moments[0][4 * i] - moments[1][4 * i],
+                                   moments[0][4 * i + 1] - moments[1][4 * i + 1]));
+  }
+  ASSERT_GT(lit, 500u);
+  EXPECT_NEAR(piSum[1] / lit, piSum[0] / lit, 0.03);
+  EXPECT_NEAR(meanX[1] / lit, meanX[0] / lit, 0.02);
+  EXPECT_NEAR(meanY[1] / lit, meanY[0] / lit, 0.02);
+  std::nth_element(distances.begin(), distances.begin() + distances.size() / 2, distances.end());
+  EXPECT_LT(distances[distances.size() / 2], 0.08);
+}
+
 // MixtureTrain reads the window from shared memory (GPUs) or straight from the VPL buffer (CPU
 // devices): the same samples in the same order, so the same trained state bit for bit, here
 // at a size whose tiles overhang the image (the windows of edge pixels leave it), for the
@@ -533,7 +580,9 @@ TEST_F(GuidedGraph, UnbiasedOnEveryProvidedScene) {
     int lobes;
     bool paperRule;
     const char* graph = "pg";
-    int worldCapacity = 0;  // pg_world: 0 keeps the graph's
+    int worldCapacity = 0;   // pg_world: 0 keeps the graph's
+    double offWeight = 0.0;  // trace.guidingOffWeight
+    int worldInterval = 1;   // pg_world: world.sampleInterval
   };
   const Case cases[] = {{"cornell-box", 1, false},
                         {"sponza", 1, false},
@@ -552,16 +601,27 @@ TEST_F(GuidedGraph, UnbiasedOnEveryProvidedScene) {
                         {"glossy-floor", 1, false, "pg_world"},
                         // Every surface glossy: each world cell's pi capped at sampling.
                         {"sponza-glossy", 1, false, "pg_world"},
-                        {"cornell-box", 1, false, "pg_world", 64}};
+                        {"cornell-box", 1, false, "pg_world", 64},
+                        // Issue 28's options: pixels and cells traced unguided where pi is
+                        // small, the world guide's binning amortised, and the paper's pass
+                        // structure with the same amortised training.
+                        {"glossy-floor", 1, false, "pg", 0, 0.05},
+                        {"cornell-indirect", 1, false, "pg_world", 0, 0.05, 4},
+                        {"cornell-box", 1, false, "pg_separate"}};
   for (const Case& c : cases) {
     std::string name = c.scene;
-    SCOPED_TRACE(name + ", " + c.graph + ", " + std::to_string(c.lobes) + " lobe(s)" +
-                 (c.paperRule ? ", the paper's rule" : "") +
-                 (c.worldCapacity ? ", " + std::to_string(c.worldCapacity) + " cells" : ""));
+    SCOPED_TRACE(
+        name + ", " + c.graph + ", " + std::to_string(c.lobes) + " lobe(s)" +
+        (c.paperRule ? ", the paper's rule" : "") +
+        (c.worldCapacity ? ", " + std::to_string(c.worldCapacity) + " cells" : "") +
+        (c.offWeight > 0.0 ? ", guidingOffWeight " + std::to_string(c.offWeight) : "") +
+        (c.worldInterval > 1 ? ", world.sampleInterval " + std::to_string(c.worldInterval) : ""));
     GpuScene scene(device, providedScene(name));
     auto guidedParams = withLobes(c.lobes);
     if (c.paperRule) guidedParams.push_back({"train", "rule", "paper"});
     if (c.worldCapacity) guidedParams.push_back({"world", "capacity", c.worldCapacity});
+    if (c.offWeight > 0.0) guidedParams.push_back({"trace", "guidingOffWeight", c.offWeight});
+    if (c.worldInterval > 1) guidedParams.push_back({"world", "sampleInterval", c.worldInterval});
     std::vector<std::vector<double>> perFrame[2];
     for (int guided = 0; guided < 2; ++guided) {
       auto graph =
