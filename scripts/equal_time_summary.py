@@ -21,7 +21,10 @@ def verdict(mean, low, high, n):
 
 
 def table(path):
-    rows = [r for r in csv.DictReader(open(path)) if r["config"] != r["baseline"]]
+    rows = list(csv.DictReader(open(path)))
+    # A configuration that is another's baseline (pt, pt-svgf) is not itself scored.
+    baselines = {r["baseline"] for r in rows}
+    rows = [r for r in rows if r["config"] not in baselines]
     configs = list(dict.fromkeys(r["config"] for r in rows))
     scenes = list(dict.fromkeys(r["scene"] for r in rows))
     by = {(r["scene"], r["config"]): r for r in rows}
