@@ -75,35 +75,17 @@ Viewer::Viewer(const ViewerOptions& options) : options_(options), vk_(std::make_
 }
 
 Viewer::~Viewer() {
+  // Only what must happen while every member is still alive: the GPU stops and ImGui's
+  // backends let go of the window and the device. The members are then destroyed in reverse
+  // declaration order (viewer.h): graphs and the GPU scene, guidegraph's Device, and last vk_
+  // with the VkDevice, surface, instance and window. A graph released after the VkDevice would
+  // wait on a destroyed device (the split view's graph once did, aborting at exit).
   waitIdle();
   if (ImGui::GetCurrentContext()) {
     ImGui_ImplVulkan_Shutdown();
     ImGui_ImplGlfw_Shutdown();
     ImGui::DestroyContext();
   }
-  graph_.reset();
-  gpuScene_.reset();
-  shaders_.reset();
-  Vulkan& v = *vk_;
-  if (v.device) {
-    destroySwapchain();
-    if (v.captureBuffer) vkDestroyBuffer(v.device, v.captureBuffer, nullptr);
-    if (v.captureMemory) vkFreeMemory(v.device, v.captureMemory, nullptr);
-    if (v.imguiPool) vkDestroyDescriptorPool(v.device, v.imguiPool, nullptr);
-    if (v.renderPass) vkDestroyRenderPass(v.device, v.renderPass, nullptr);
-    for (uint32_t i = 0; i < kFramesInFlight; ++i) {
-      if (v.fences[i]) vkDestroyFence(v.device, v.fences[i], nullptr);
-      if (v.acquired[i]) vkDestroySemaphore(v.device, v.acquired[i], nullptr);
-    }
-    if (v.pool) vkDestroyCommandPool(v.device, v.pool, nullptr);
-  }
-  device_.reset();  // guidegraph lets go of the viewer's handles, destroying none
-  registry_.reset();
-  if (v.device) vkDestroyDevice(v.device, nullptr);
-  if (v.surface) vkDestroySurfaceKHR(v.instance, v.surface, nullptr);
-  if (v.instance) vkDestroyInstance(v.instance, nullptr);
-  if (window_) glfwDestroyWindow(window_);
-  glfwTerminate();
 }
 
 std::unique_ptr<Graph> Viewer::makeGraph(const std::filesystem::path& file) {

@@ -159,8 +159,12 @@ class Viewer {
   void record(uint32_t imageIndex, bool capture);
   void recordCaptureCopy(uint32_t imageIndex);
 
+  // Members are destroyed in reverse declaration order, and that is the teardown order: vk_
+  // (window, VkDevice, instance) outlives guidegraph's Device, which outlives everything
+  // built on it. Declare any new owner of a Graph, GpuScene or other device object below
+  // device_, and none above it.
   ViewerOptions options_;
-  GLFWwindow* window_ = nullptr;
+  GLFWwindow* window_ = nullptr;  // owned by vk_
   std::unique_ptr<Vulkan> vk_;
   std::unique_ptr<Device> device_;
   std::unique_ptr<PassRegistry> registry_;

@@ -48,11 +48,13 @@ void barrier(VkCommandBuffer cmd, VkImage image, VkImageLayout from, VkImageLayo
 
 void Viewer::createWindow() {
   if (!glfwInit()) throw Error("guidegraph-view: cannot initialise GLFW (is DISPLAY set?)");
+  vk_->glfwStarted = true;
   if (!glfwVulkanSupported()) throw Error("guidegraph-view: GLFW finds no Vulkan loader");
   glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
   window_ =
       glfwCreateWindow(int(options_.width), int(options_.height), "guidegraph", nullptr, nullptr);
   if (!window_) throw Error("guidegraph-view: cannot open a window");
+  vk_->window = window_;  // vk_ destroys it, after the surface
   glfwSetWindowUserPointer(window_, this);
   glfwSetFramebufferSizeCallback(window_, [](GLFWwindow* w, int, int) {
     static_cast<Viewer*>(glfwGetWindowUserPointer(w))->resizePending_ = true;
@@ -282,16 +284,40 @@ void Viewer::createSwapchain() {
 }
 
 void Viewer::destroySwapchain() {
-  Vulkan& v = *vk_;
-  for (VkFramebuffer f : v.framebuffers) vkDestroyFramebuffer(v.device, f, nullptr);
-  for (VkImageView view : v.views) vkDestroyImageView(v.device, view, nullptr);
-  for (VkSemaphore s : v.renderDone) vkDestroySemaphore(v.device, s, nullptr);
-  v.framebuffers.clear();
-  v.views.clear();
-  v.renderDone.clear();
-  v.images.clear();
-  if (v.swapchain) vkDestroySwapchainKHR(v.device, v.swapchain, nullptr);
-  v.swapchain = VK_NULL_HANDLE;
+  vk_->destroySwapchain();
+}
+
+void Viewer::Vulkan::destroySwapchain() {
+  for (VkFramebuffer f : framebuffers) vkDestroyFramebuffer(device, f, nullptr);
+  for (VkImageView view : views) vkDestroyImageView(device, view, nullptr);
+  for (VkSemaphore s : renderDone) vkDestroySemaphore(device, s, nullptr);
+  framebuffers.clear();
+  views.clear();
+  renderDone.clear();
+  images.clear();
+  if (swapchain) vkDestroySwapchainKHR(device, swapchain, nullptr);
+  swapchain = VK_NULL_HANDLE;
+}
+
+Viewer::Vulkan::~Vulkan() {
+  if (device) {
+    vkDeviceWaitIdle(device);
+    destroySwapchain();
+    if (captureBuffer) vkDestroyBuffer(device, captureBuffer, nullptr);
+    if (captureMemory) vkFreeMemory(device, captureMemory, nullptr);
+    if (imguiPool) vkDestroyDescriptorPool(device, imguiPool, nullptr);
+    if (renderPass) vkDestroyRenderPass(device, renderPass, nullptr);
+    for (uint32_t i = 0; i < kFramesInFlight; ++i) {
+      if (fences[i]) vkDestroyFence(device, fences[i], nullptr);
+      if (acquired[i]) vkDestroySemaphore(device, acquired[i], nullptr);
+    }
+    if (pool) vkDestroyCommandPool(device, pool, nullptr);
+    vkDestroyDevice(device, nullptr);
+  }
+  if (surface) vkDestroySurfaceKHR(instance, surface, nullptr);
+  if (instance) vkDestroyInstance(instance, nullptr);
+  if (window) glfwDestroyWindow(window);
+  if (glfwStarted) glfwTerminate();
 }
 
 void Viewer::createUi() {

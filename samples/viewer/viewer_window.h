@@ -14,7 +14,19 @@
 
 namespace guidegraph::viewer {
 
+// Owns the window and every Vulkan handle the viewer created, and destroys them in its
+// destructor. Viewer declares it before guidegraph's Device and everything built on it, so
+// members are destroyed in the right order without a hand-written sequence in ~Viewer: the
+// graphs and the GPU scene first, then guidegraph's Device, then these handles.
 struct Viewer::Vulkan {
+  Vulkan() = default;
+  ~Vulkan();
+  Vulkan(const Vulkan&) = delete;
+  Vulkan& operator=(const Vulkan&) = delete;
+  void destroySwapchain();
+
+  bool glfwStarted = false;
+  GLFWwindow* window = nullptr;
   VkInstance instance = VK_NULL_HANDLE;
   VkPhysicalDevice physical = VK_NULL_HANDLE;
   VkDevice device = VK_NULL_HANDLE;
