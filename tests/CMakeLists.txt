@@ -19,6 +19,7 @@ add_executable(guidegraph_tests
   core_headers_test.cpp
   pathtrace_test.cpp
   texture_transform_test.cpp
+  mirrored_normal_map_test.cpp
   reference_cache_test.cpp
   harness.cpp
   sampling_harness.cpp
@@ -80,6 +81,22 @@ if(TARGET guidegraph_viewer_lib)
               $<TARGET_FILE:guidegraph_tests> --gtest_filter=ViewerTest.*)
     set_tests_properties(viewer_under_xvfb PROPERTIES ENVIRONMENT "GUIDEGRAPH_DEVICE=lavapipe")
   endif()
+endif()
+# Every command example in README.md and docs/*.md runs, small and validated (issue 31;
+# tests/doc_commands.py has the skip-list). The viewer's examples need a display: under
+# xvfb-run when the viewer is built.
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_Interpreter_FOUND)
+  set(_doc_commands ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/doc_commands.py
+      --bin $<TARGET_FILE_DIR:guidegraph_cli>)
+  if(TARGET guidegraph_viewer_lib AND GUIDEGRAPH_XVFB_RUN)
+    add_test(NAME doc_commands
+      COMMAND ${GUIDEGRAPH_XVFB_RUN} -a -s "-screen 0 1024x768x24" ${_doc_commands})
+  else()
+    add_test(NAME doc_commands COMMAND ${_doc_commands})
+  endif()
+  set_tests_properties(doc_commands PROPERTIES ENVIRONMENT "GUIDEGRAPH_DEVICE=lavapipe"
+                       TIMEOUT 300)
 endif()
 # Every test runs with validation on: a fresh cache folder per run keeps results independent of
 # earlier runs' SPIR-V.
