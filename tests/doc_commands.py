@@ -135,9 +135,22 @@ def set_flag(words, flag, value):
     return words + [flag, value]
 
 
-def example_command(words, bindir, tmp):
-    """The example made small and safe to run: guidegraph's commands validated and small, every
-    --out in the temporary folder."""
+HELP = {}
+
+
+def help_text(cmd, env):
+    """`cmd` (a --help command line) run once; its exit status and text."""
+    key = tuple(cmd)
+    if key not in HELP:
+        p = subprocess.run(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True, timeout=60)
+        HELP[key] = (p.returncode, p.stdout)
+    return HELP[key]
+
+
+def example_command(words, bindir, tmp, env):
+    """The example made small and safe to run: guidegraph's commands validated (where the
+    command has --validate: export-scene uses no device) and small."""
     words = list(words)
     words[0] = resolve_program(words[0], bindir)
     name = os.path.basename(words[0])
@@ -151,7 +164,7 @@ def example_command(words, bindir, tmp):
                 words = set_flag(words, "--frames", "2")
             else:
                 words = set_flag(words, "--spp", "2")
-        if name == "guidegraph":
+        if name == "guidegraph" and "--validate" in help_text(help_command(words, bindir), env)[1]:
             words.append("--validate")
     if name == "guidegraph-view":
         words = set_flag(words, "--width", "64")
@@ -190,7 +203,7 @@ def main():
     if not examples:
         sys.exit("doc_commands: no command examples found (has the Markdown moved?)")
 
-    failures, used_skips = [], set()
+    failures, used_skips, done = [], set(), {}
     env = dict(os.environ, GUIDEGRAPH_DEVICE=os.environ.get("GUIDEGRAPH_DEVICE", "lavapipe"))
     total_start = time.time()
     with tempfile.TemporaryDirectory(prefix="doc-commands-") as tmpdir:
@@ -216,7 +229,7 @@ def main():
                     failures.append(f"{where}: a synopsis of something other than guidegraph: {text}")
                     continue
             else:
-                cmd = example_command(words, bindir, tmp)
+                cmd = example_command(words, bindir, tmp, env)
                 kind = "run"
             if args.list:
                 print(f"{kind:5} {where}: {text}\n      -> {shlex.join(cmd)}")
@@ -231,12 +244,20 @@ def main():
                       flush=True)
                 continue
             start = time.time()
-            try:
-                p = subprocess.run(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE,
-                                   stderr=subprocess.STDOUT, text=True, timeout=args.timeout)
-                code, out = p.returncode, p.stdout
-            except subprocess.TimeoutExpired as e:
-                code, out = "timeout", (e.stdout or b"").decode(errors="replace")
+            # The same command in several places runs once (temporary paths aside).
+            key = (kind, text)
+            if kind == "flags":
+                code, out = help_text(cmd, env)
+            elif key in done:
+                code, out = done[key]
+            else:
+                try:
+                    p = subprocess.run(cmd, cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                                       stderr=subprocess.STDOUT, text=True, timeout=args.timeout)
+                    code, out = p.returncode, p.stdout
+                except subprocess.TimeoutExpired as e:
+                    code, out = "timeout", (e.stdout or b"").decode(errors="replace")
+                done[key] = (code, out)
             seconds = time.time() - start
             problem = ""
             if code != 0:
