@@ -2,6 +2,11 @@
 """Mutation testing: apply one-line mutants in turn, run the tests on each, report a table.
 
     scripts/mutate.py [--build DIR] [--full] [--only ID,...] [--out FILE.md] [MUTANTS.json]
+    scripts/mutate.py --generate [--sample N] [--seed S] [--time-box SECONDS] [--suite]
+                      [--only-files GLOB] [--out FILE.md] [--json FILE.json]
+
+--generate: mutants are generated from every C++ and GLSL source under rendergraph/ and
+passes/ (scripts/mutate_generate.py has the rules and the details).
 
 Each mutant in tests/mutants.json names a file, an exact text that must occur once in it,
 its replacement, and the tests that are expected to notice ("filter", a gtest filter). By
@@ -32,6 +37,10 @@ def run(cmd, env=None, timeout=None):
 
 
 def main():
+    if "--generate" in sys.argv[1:]:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import mutate_generate
+        sys.exit(mutate_generate.main([a for a in sys.argv[1:] if a != "--generate"]))
     ap = argparse.ArgumentParser()
     ap.add_argument("mutants", nargs="?", default=str(ROOT / "tests" / "mutants.json"))
     ap.add_argument("--build", default=os.environ.get("GUIDEGRAPH_BUILD_DIR", str(ROOT / "build")))

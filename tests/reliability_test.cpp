@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <random>
 #include <thread>
 
 #include "guidegraph/image_io.h"
@@ -135,6 +136,15 @@ TEST_F(GraphTest, FrameSizeOverTheDeviceIsRefusedBeforeAllocating) {
   EXPECT_THAT(e, HasSubstr("maxImageDimension2D"));
 }
 
+// At the side limit itself the graph builds and runs (issue 31: limits at the limit too).
+TEST_F(GraphTest, FrameSizeAtTheDeviceSideLimitIsAccepted) {
+  uint32_t side = device.properties().limits.maxImageDimension2D;
+  auto graph = makeGraph(R"({"passes": {"p": {"type": "TestPattern"}}, "outputs": ["p.color"]})",
+                         side, 1, "wide.json");
+  graph->execute();
+  EXPECT_EQ(graph->texture("p.color").width, side);
+}
+
 // --- command-line values -----------------------------------------------------------------
 
 TEST(CliErrors, FlagValuesAreNamedWithWhatWasExpected) {
@@ -188,6 +198,26 @@ TEST(CliErrors, FlagValuesAreNamedWithWhatWasExpected) {
 
   for (const CommandResult* r : {&maxFrames, &nan, &out, &device, &guidedParam, &guidedFile})
     EXPECT_EQ(std::count(r->output.begin(), r->output.end(), '\n'), 1) << r->output;
+}
+
+// Counts are whole numbers in [1, 2147483647] and --fps is in (0, 1e6]: at each bound the
+// flag is accepted (the run then fails on the missing graph, after parsing), one past it the
+// flag is named.
+TEST(CliErrors, CountAndRateFlagsHoldAtTheirLimitsAndOnePast) {
+  const std::string missing = " --graph no-such-graph.json";
+  for (const char* accepted :
+       {"--frames 1", "--frames 2147483647", "--fps 1e6 --animate", "--fps 1e-300 --animate"}) {
+    CommandResult r = runCli(std::string("render ") + accepted + missing);
+    EXPECT_EQ(r.code, 1) << accepted << ": " << r.output;
+    EXPECT_THAT(r.output, HasSubstr("no-such-graph.json")) << accepted;
+  }
+  for (const char* refused :
+       {"--frames 0", "--frames 2147483648", "--fps 0 --animate", "--fps 1000000.0001 --animate"}) {
+    CommandResult r = runCli(std::string("render ") + refused + missing);
+    EXPECT_EQ(r.code, 2) << refused << ": " << r.output;
+    std::string flag = std::string(refused).substr(0, std::string(refused).find(' '));
+    EXPECT_THAT(r.output, HasSubstr(flag + ": expected")) << refused;
+  }
 }
 
 TEST(CliErrors, BadInputFilesExitNonZeroNamingTheFile) {
@@ -327,6 +357,135 @@ TEST(AtomicOutputs, SaveImageReplacesTheFileWholeAndLeavesNoTemporary) {
   EXPECT_THROW(saveImage(dir / "b.exr", Image{1, 1, 3, {0, 0, 0}}), Error);
   for (const auto& entry : std::filesystem::directory_iterator(dir))
     EXPECT_NE(entry.path().filename().string()[0], '.') << entry.path();
+}
+
+// Issue 31: a kill at any moment of an atomic write leaves the old file or the new one under
+// the target's name, never a torn one. A forked child rewrites the target in a loop,
+// alternating two contents, so that most kills land inside a write; the parent kills it with
+// SIGKILL after a random delay and compares the target's bytes with both. (The child only
+// writes files and exits with _exit; ctest runs each test in its own process, so no other
+// thread's locks are copied into it.)
+struct KillResult {
+  int oldSeen = 0, newSeen = 0, torn = 0, temporariesLeft = 0;
+};
+
+std::string readBytes(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// Runs `write(second)` in a forked child; returns the seconds it took, or -1 if it failed.
+template <typename Write>
+double timeOneWrite(Write write) {
+  auto start = std::chrono::steady_clock::now();
+  pid_t child = fork();
+  if (child == 0) {
+    try {
+      write(true);
+    } catch (...) {
+      _exit(1);
+    }
+    _exit(0);
+  }
+  int status = 0;
+  waitpid(child, &status, 0);
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) return -1.0;
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+template <typename Write>
+KillResult killDuringWrites(const std::filesystem::path& target, const std::string& oldBytes,
+                            const std::string& newBytes, Write write, int trials,
+                            double writeSeconds) {
+  KillResult result;
+  std::mt19937 random(31);
+  // From before the first write ends to several writes in.
+  std::uniform_real_distribution<double> delay(0.0, 4.0 * writeSeconds);
+  for (int t = 0; t < trials; ++t) {
+    std::filesystem::remove_all(target.parent_path());
+    std::filesystem::create_directories(target.parent_path());
+    {
+      std::ofstream(target, std::ios::binary) << oldBytes;  // the old file
+    }
+    pid_t child = fork();
+    if (child == 0) {
+      alarm(30);  // never outlives the test, whatever happens
+      try {
+        for (uint64_t i = 0;; ++i) write(i % 2 == 0);  // new, old, new, ...
+      } catch (...) {
+        _exit(1);
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(delay(random)));
+    kill(child, SIGKILL);
+    int status = 0;
+    waitpid(child, &status, 0);
+    std::string bytes = readBytes(target);
+    if (bytes == oldBytes)
+      ++result.oldSeen;
+    else if (bytes == newBytes)
+      ++result.newSeen;
+    else
+      ++result.torn;
+    for (const auto& entry : std::filesystem::directory_iterator(target.parent_path()))
+      if (entry.path() != target) ++result.temporariesLeft;
+  }
+  return result;
+}
+
+TEST(AtomicOutputs, AKillMidWriteLeavesTheOldFileOrTheNewNeverATornOne) {
+  auto dir = tempDir("atomic-kill");
+  const int trials = 16;
+  // writeFileAtomically (timings.json, probes, bench tables): 16 MB, so a write takes a while.
+  {
+    std::string a(16 << 20, 'a'), b(16 << 20, 'b');
+    for (size_t i = 0; i < a.size(); i += 4096) a[i] = b[i] = char('0' + (i / 4096) % 10);
+    auto target = dir / "bytes" / "out.json";
+    auto write = [&](bool second) { writeFileAtomically(target, second ? b : a); };
+    std::filesystem::create_directories(target.parent_path());
+    double seconds = timeOneWrite(write);
+    ASSERT_GT(seconds, 0.0);
+    KillResult r = killDuringWrites(target, a, b, write, trials, seconds);
+    EXPECT_EQ(r.torn, 0) << "writeFileAtomically left a torn file";
+    // The kills fell on both sides of a rename and inside writes: the test saw what it guards.
+    EXPECT_GT(r.oldSeen, 0);
+    EXPECT_GT(r.newSeen, 0);
+    EXPECT_GT(r.temporariesLeft, 0) << "no kill landed inside a write";
+  }
+  // saveImage, PNG and EXR: the expected bytes are those of whole files it wrote before.
+  for (const char* ext : {".png", ".exr"}) {
+    SCOPED_TRACE(ext);
+    const uint32_t w = 512, h = 512;
+    Image first{w, h, 4, std::vector<float>(size_t(w) * h * 4)};
+    Image second = first;
+    for (size_t i = 0; i < first.pixels.size(); ++i) {
+      first.pixels[i] = float((i * 2654435761u) % 1000) / 1000.0f;
+      second.pixels[i] = 1.0f - first.pixels[i];
+    }
+    auto target = dir / "image" / (std::string("out") + ext);
+    auto write = [&](bool useSecond) { saveImage(target, useSecond ? second : first); };
+    // Reference files, written by a child too (the encoders' threads stay out of this process).
+    auto refs = dir / (std::string("refs") + ext);
+    std::filesystem::create_directories(refs);
+    ASSERT_GT(timeOneWrite([&](bool) {
+                saveImage(refs / (std::string("a") + ext), first);
+                saveImage(refs / (std::string("b") + ext), second);
+              }),
+              0.0);
+    std::string a = readBytes(refs / (std::string("a") + ext));
+    std::string b = readBytes(refs / (std::string("b") + ext));
+    ASSERT_GT(a.size(), 100000u);
+    ASSERT_NE(a, b);
+    std::filesystem::create_directories(target.parent_path());
+    double seconds = timeOneWrite(write);
+    ASSERT_GT(seconds, 0.0);
+    ASSERT_EQ(readBytes(target), b) << "saveImage writes the same bytes each time";
+    KillResult r = killDuringWrites(target, a, b, write, trials, seconds);
+    EXPECT_EQ(r.torn, 0) << "saveImage left a torn file";
+    EXPECT_GT(r.oldSeen, 0);
+    EXPECT_GT(r.newSeen, 0);
+    EXPECT_GT(r.temporariesLeft, 0) << "no kill landed inside a write";
+  }
 }
 
 // Starts a long render with --save-every 1, signals it once frames are being saved, and checks

@@ -2,7 +2,10 @@
 // frame keeps its lobe, carried into the new hemisphere frame exactly as guidingChangeFrame
 // (checked on its own in guiding_test.cpp) carries it from the old normal to the new one. A
 // pass that skips the transform, or applies it with the frames swapped, fails.
+#include <algorithm>
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "guidegraph/resource.h"
 #include "harness.h"
@@ -186,6 +189,109 @@ TEST_F(ReprojectPass, AnotherMaterialStartsANewHistory) {
       bool kept = !cut || row < 2 || row >= 4;
       EXPECT_FLOAT_EQ(outState[p * 4 + 2], kept ? 9.0f : 0.0f) << "pixel " << p << " k";
       if (testing::Test::HasFailure()) break;
+    }
+  }
+}
+
+// Sub-texel motion (issue 31): the motion vector moves this pixel's centre by a known fraction
+// of a texel, and the history comes whole from the texel nearest the previous position (lobes
+// are never blended). Every previous texel holds a lobe whose k names it (k = index + 1), so
+// which texel was read is visible exactly. A half texel sits between two texels: either may
+// be taken (GLSL's round() leaves .5 to the implementation), but one whole texel's state. A
+// nearest texel outside the image gives way to the nearest of the four inside it; with all
+// four outside, the history starts again.
+TEST_F(ReprojectPass, SubTexelMotionTakesTheNearestPreviousTexelWhole) {
+  GraphDesc desc = GraphDesc::parse(kGraph, "reproject.json");
+  GraphOptions options;
+  options.width = options.height = kSize;
+  Graph graph(device, registry, *shaders, desc, options);
+  const size_t texels = size_t(kSize) * kSize;
+  const float mx = 0.3f, my = 0.7f;
+  std::vector<float> pos(texels * 4), normal(texels * 4), spec(texels * 4), prevMoments(texels * 4),
+      prevState(texels * 4);
+  for (size_t p = 0; p < texels; ++p) {
+    size_t i = p * 4;
+    // One unmoved plane facing +z: every texel passes the depth and normal tests.
+    pos[i] = 0.1f * float(p % kSize);
+    pos[i + 1] = 0.1f * float(p / kSize);
+    pos[i + 2] = 5.0f;
+    pos[i + 3] = 1.0f;
+    normal[i + 2] = 1.0f;
+    spec[i + 1] = 1.0f;
+    const float moments[4] = {mx, my, 1e-3f + mx * mx, 1e-3f + my * my};
+    const float state[4] = {mx * my, 0.4f, float(p + 1), 1.0f};
+    std::copy_n(moments, 4, &prevMoments[i]);
+    std::copy_n(state, 4, &prevState[i]);
+  }
+  writeTexture(device, graph.texture("in.posW"), pos);
+  writeTexture(device, graph.texture("in.normW"), normal);
+  writeTexture(device, graph.texture("in.specRough"), spec);
+  writeTexture(device, graph.texture("in.prevPosW"), pos);
+  writeTexture(device, graph.texture("in.prevNormW"), normal);
+  writeTexture(device, graph.texture("in.prevMoments"), prevMoments);
+  writeTexture(device, graph.texture("in.prevState"), prevState);
+
+  struct Motion {
+    float dx, dy;  // texels
+    int ex, ey;    // the texel offset taken; for a half texel, the alternative below
+    int ax, ay;
+  };
+  // Motion vectors are in UV units: a texel is 1 / kSize, exact in binary for these values.
+  const Motion motions[] = {
+      {0.0f, 0.0f, 0, 0, 0, 0},      {0.25f, 0.0f, 0, 0, 0, 0},  {-0.25f, 0.0f, 0, 0, 0, 0},
+      {0.0f, 0.25f, 0, 0, 0, 0},     {0.75f, 0.0f, 1, 0, 1, 0},  {-0.75f, 0.0f, -1, 0, -1, 0},
+      {0.25f, -0.75f, 0, -1, 0, -1}, {1.25f, 0.0f, 1, 0, 1, 0},  {-1.75f, 2.25f, -2, 2, -2, 2},
+      {0.5f, 0.0f, 0, 0, 1, 0},      {0.0f, -0.5f, 0, 0, 0, -1},
+  };
+  for (const Motion& m : motions) {
+    SCOPED_TRACE("motion (" + std::to_string(m.dx) + ", " + std::to_string(m.dy) + ") texels");
+    std::vector<float> mvec(texels * 2);
+    for (size_t p = 0; p < texels; ++p) {
+      mvec[p * 2] = m.dx / float(kSize);
+      mvec[p * 2 + 1] = m.dy / float(kSize);
+    }
+    writeTexture(device, graph.texture("in.mvec"), mvec);
+    graph.execute();
+    std::vector<float> outMoments = readTexture(device, graph.texture("reproject.moments"));
+    std::vector<float> outState = readTexture(device, graph.texture("reproject.state"));
+    for (int y = 0; y < int(kSize); ++y) {
+      for (int x = 0; x < int(kSize); ++x) {
+        size_t p = size_t(y) * kSize + size_t(x);
+        int taken = int(outState[p * 4 + 2]) - 1;  // -1: a new history (k = 0)
+        // Of the four texels around the previous position, the nearest inside the image; at
+        // an equal distance either of the tied ones.
+        float px = float(x) + m.dx, py = float(y) + m.dy;
+        int bx = int(std::floor(px)), by = int(std::floor(py));
+        float best = 1e9f;
+        std::vector<int> nearest;
+        for (int oy = 0; oy < 2; ++oy) {
+          for (int ox = 0; ox < 2; ++ox) {
+            int tx = bx + ox, ty = by + oy;
+            if (tx < 0 || ty < 0 || tx >= int(kSize) || ty >= int(kSize)) continue;
+            float d = std::hypot(float(tx) - px, float(ty) - py);
+            if (d < best - 1e-6f) best = d, nearest.clear();
+            if (d < best + 1e-6f) nearest.push_back(ty * int(kSize) + tx);
+          }
+        }
+        if (nearest.empty()) {
+          EXPECT_EQ(taken, -1) << "pixel " << x << "," << y << ": moved in from outside";
+          continue;
+        }
+        EXPECT_NE(std::find(nearest.begin(), nearest.end(), taken), nearest.end())
+            << "pixel " << x << "," << y << " took texel " << taken;
+        // Well inside, the table's texel itself (or its alternative at a half texel).
+        if (x >= 2 && x < 6 && y >= 2 && y < 6) {
+          int expected = (y + m.ey) * int(kSize) + x + m.ex;
+          int alternative = (y + m.ay) * int(kSize) + x + m.ax;
+          EXPECT_TRUE(taken == expected || taken == alternative)
+              << "pixel " << x << "," << y << " took texel " << taken << ", expected " << expected;
+        }
+        // Whole: the taken texel's moments and weight, bit for bit (same normal: no transform).
+        EXPECT_EQ(outMoments[p * 4], mx) << "pixel " << x << "," << y;
+        EXPECT_EQ(outMoments[p * 4 + 1], my) << "pixel " << x << "," << y;
+        EXPECT_EQ(outState[p * 4 + 1], 0.4f) << "pixel " << x << "," << y;
+        if (testing::Test::HasFailure()) return;
+      }
     }
   }
 }

@@ -3,6 +3,9 @@
 // graphs and outputs; the presented image and the screenshot match a headless render.
 #include "viewer.h"
 
+#include <sys/wait.h>
+
+#include <cstdio>
 #include <cstdlib>
 
 #include "error_measure_helpers.h"
@@ -99,6 +102,31 @@ TEST_F(ViewerTest, RenderScaleRendersSmallerAndFillsTheWindow) {
   EXPECT_EQ(px, 50);
   EXPECT_EQ(py, 24);
   for (const auto& m : v.device().validationMessages()) ADD_FAILURE() << m.text;
+}
+
+// Issue 31: the viewer in split view used to write its screenshot and then abort at exit
+// (SIGABRT, status 134): ~Viewer destroyed the VkDevice before the split graph, whose
+// destructor then waited on the destroyed device. Run as a process, as docs/viewer.md shows
+// it, it must exit 0 with nothing from the validation layers.
+TEST_F(ViewerTest, SplitViewExitsCleanlyAsAProcess) {
+  auto dir = tempDir("viewer-split-exit");
+  std::filesystem::path cli = GUIDEGRAPH_TEST_CLI;
+  std::string command = cli.string() + " view --scene " +
+                        (sourceDir() / "samples/scenes/cornell-indirect.scene.json").string() +
+                        " --graph " + (sourceDir() / "graphs/pt.json").string() + " --split " +
+                        (sourceDir() / "graphs/pg_debug.json").string() +
+                        " --scale 0.5 --width 64 --height 36 --frames 2 --validate --screenshot " +
+                        (dir / "shot").string() + " 2>&1";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  std::string output;
+  char buffer[4096];
+  size_t n;
+  while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) output.append(buffer, n);
+  int status = pclose(pipe);
+  ASSERT_TRUE(WIFEXITED(status)) << "killed by a signal: " << output;
+  EXPECT_EQ(WEXITSTATUS(status), 0) << output;
+  EXPECT_TRUE(std::filesystem::exists(dir / "shot.png"));
 }
 
 TEST_F(ViewerTest, SplitViewShowsEachGraphOnItsSideOfTheDivider) {

@@ -2,6 +2,7 @@
 // stored type's range, duplicate keys, sizes claimed but not present) fail with an Error that
 // names the file, where in it and what was expected.
 
+#include <array>
 #include <cstring>
 #include <fstream>
 
@@ -275,6 +276,169 @@ TEST(InputLimits, GreyAlphaPngReadsAsGreyGreyGreyAlpha) {
   EXPECT_NEAR(image.pixels[4], 0.8f, 1e-3f);
   EXPECT_NEAR(image.pixels[6], 0.8f, 1e-3f);
   EXPECT_NEAR(image.pixels[7], 0.4f, 1e-3f);
+}
+
+// ---- Every limit at the limit and one past it (issue 31). A limit tested only far past it
+// (50,000 levels, 2^60 elements) would not notice an off-by-one.
+
+// The 1-based column of the bracket that opens level 129 when `prefix`, with `openLevels`
+// arrays and objects open at its end, is followed by brackets only (all on line 1).
+size_t columnOfLevel129(const std::string& prefix, size_t openLevels) {
+  return prefix.size() + (129 - openLevels);
+}
+
+// The error's text, or "" when `load` succeeds.
+template <typename F>
+std::string messageOrEmpty(F&& load) {
+  try {
+    load();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return {};
+}
+
+TEST(InputLimits, SceneDescriptionNestingIsAcceptedAt128AndRefusedAt129) {
+  TempDir dir;
+  // The description's object is level 1, so nested(127) is 128 levels.
+  auto file = sceneWith(dir, "\"description\": " + nested(127));
+  EXPECT_THAT(errorOf([&] { loadScene(file); }), HasSubstr("description: expected a string"));
+  file = sceneWith(dir, "\"description\": " + nested(128));
+  std::string column =
+      std::to_string(columnOfLevel129("{\"gltf\": \"tri.gltf\", \"description\": ", 1));
+  EXPECT_THAT(errorOf([&] { loadScene(file); }),
+              HasSubstr("s.scene.json:1:" + column +
+                        ": JSON nesting deeper than 128 levels of arrays and objects (the limit)"));
+}
+
+TEST(InputLimits, GltfNestingIsAcceptedAt128AndRefusedAt129) {
+  TempDir dir;
+  std::string text = json::parse(oneTriangle().str()).dump();
+  size_t node = text.find("\"nodes\":[{");
+  ASSERT_NE(node, std::string::npos);
+  // The document, "nodes" and the node are three levels: extras of 125 make 128.
+  for (size_t extras : {125u, 126u}) {
+    std::string deep = text;
+    std::string insert = "\"extras\":" + nested(extras) + ",";
+    deep.insert(node + 10, insert);
+    writeFile(dir / "deep.gltf", deep);
+    if (extras == 125) {
+      EXPECT_NO_THROW(loadScene(dir / "deep.gltf")) << "128 levels";
+    } else {
+      std::string column = std::to_string(columnOfLevel129(deep.substr(0, node + 10 + 9), 3));
+      EXPECT_THAT(errorOf([&] { loadScene(dir / "deep.gltf"); }),
+                  HasSubstr("deep.gltf:1:" + column + ": JSON nesting deeper than 128 levels"));
+    }
+  }
+}
+
+TEST(InputLimits, GlbJsonChunkNestingIsAcceptedAt128AndRefusedAt129) {
+  TempDir dir;
+  for (size_t extras : {127u, 128u}) {
+    std::string jsonText = "{\"asset\":{\"version\":\"2.0\"},\"extras\":" + nested(extras) + "}";
+    while (jsonText.size() % 4) jsonText += ' ';
+    std::string glb = "glTF";
+    auto put = [&](uint32_t v) { glb.append(reinterpret_cast<const char*>(&v), 4); };
+    put(2);
+    put(uint32_t(12 + 8 + jsonText.size()));
+    put(uint32_t(jsonText.size()));
+    put(0x4E4F534Au);
+    glb += jsonText;
+    writeFile(dir / "deep.glb", glb);
+    std::string msg = messageOrEmpty([&] { loadScene(dir / "deep.glb"); });
+    if (extras == 127)
+      EXPECT_THAT(msg, Not(HasSubstr("nesting"))) << "128 levels";
+    else
+      EXPECT_THAT(msg, HasSubstr("deep.glb:1:" +
+                                 std::to_string(columnOfLevel129(
+                                     "{\"asset\":{\"version\":\"2.0\"},\"extras\":", 1)) +
+                                 ": JSON nesting deeper than 128 levels"));
+  }
+}
+
+// The pre-check skips strings; a string may hold escaped quotes, escaped backslashes and any
+// brackets, and none of them may change what counts as nesting.
+TEST(InputLimits, NestingPreCheckReadsStringsWithEscapesAsText) {
+  TempDir dir;
+  // The strings sit in the description's array beside the nesting (a scene description has
+  // no free-form string field that takes arrays). Brackets after an escaped quote are still
+  // inside the string: 128 real levels pass.
+  auto file = sceneWith(dir, R"("description": ["say \"[[[[{{{{\" twice", )" + nested(126) + "]");
+  EXPECT_THAT(errorOf([&] { loadScene(file); }), HasSubstr("description: expected a string"));
+  // A string that ends in an escaped backslash ends at the next quote: the 129 levels after
+  // it are real and refused by the pre-check, at the bracket of level 129.
+  std::string prefix = R"({"gltf": "tri.gltf", "description": ["C:\\", )";
+  file = sceneWith(dir, R"("description": ["C:\\", )" + nested(127) + "]");
+  EXPECT_THAT(errorOf([&] { loadScene(file); }),
+              HasSubstr("s.scene.json:1:" + std::to_string(columnOfLevel129(prefix, 2)) +
+                        ": JSON nesting deeper than 128 levels of arrays and objects (the limit)"));
+  // Closing brackets inside a string close nothing: 1 + 100 levels, a string of closers, 28
+  // more levels make 129.
+  std::string inside =
+      R"("description": )" + std::string(100, '[') + "\"" + std::string(100, ']') + R"(\"}}\\", )";
+  file = sceneWith(dir, inside + nested(28) + std::string(100, ']'));
+  std::string before = R"({"gltf": "tri.gltf", )" + inside;
+  EXPECT_THAT(errorOf([&] { loadScene(file); }),
+              HasSubstr("s.scene.json:1:" + std::to_string(columnOfLevel129(before, 101)) +
+                        ": JSON nesting deeper than 128 levels"));
+  // The same rules in a glTF (its own pre-check call): escapes in a node's name.
+  std::string text = json::parse(oneTriangle().str()).dump();
+  size_t node = text.find("\"nodes\":[{");
+  ASSERT_NE(node, std::string::npos);
+  text.insert(node + 10, R"("name":"a\"[[[{{{\\","extras":)" + nested(125) + ",");
+  writeFile(dir / "escaped.gltf", text);
+  EXPECT_NO_THROW(loadScene(dir / "escaped.gltf"));
+}
+
+TEST(InputLimits, SceneFloatsAreAcceptedUpToFltMaxAndRefusedJustAbove) {
+  TempDir dir;
+  // 3.4028234663852886e38 is FLT_MAX; 3.402823466385289e38 is the next double.
+  auto file = sceneWith(
+      dir, R"("sun": {"direction": [0, 1, 0], "radiance": [3.4028234663852886e38, 0, 0]})");
+  EXPECT_NO_THROW(loadScene(file));
+  file = sceneWith(dir,
+                   R"("sun": {"direction": [0, 1, 0], "radiance": [-3.402823466385289e38, 0, 0]})");
+  EXPECT_THAT(errorOf([&] { loadScene(file); }),
+              HasSubstr("sun.radiance[0]: expected a number within float range"));
+}
+
+TEST(InputLimits, AccessorCountIsRefusedOnePastTwoToThe28) {
+  TempDir dir;
+  GltfBuilder b = oneTriangle();
+  b.doc()["accessors"][0]["count"] = (uint64_t(1) << 28) + 1;
+  writeFile(dir / "count.gltf", b.str());
+  EXPECT_THAT(errorOf([&] { loadScene(dir / "count.gltf"); }),
+              HasSubstr("count.gltf: accessors[0].count: 268435457 elements, more than the "
+                        "268435456 an accessor may have"));
+}
+
+TEST(InputLimits, ImageSizeLimitsHoldAtTheLimitAndOnePast) {
+  // At the limits: 16384 per side, 2^26 pixels, 64 channels.
+  EXPECT_NO_THROW(checkImageSize("a", 16384, 4096, 4));
+  EXPECT_NO_THROW(checkImageSize("a", 4096, 16384, 4));
+  EXPECT_NO_THROW(checkImageSize("a", 8192, 8192, 64));
+  EXPECT_NO_THROW(checkImageSize("a", 1, 1, 1));
+  // One past each, and no pixels at all.
+  const std::vector<std::array<int64_t, 3>> past = {
+      {16385, 1, 4}, {1, 16385, 4}, {16384, 4097, 4}, {8192, 8193, 4}, {1, 1, 65}};
+  for (const auto& size : past) {
+    std::string claim = std::to_string(size[0]) + "x" + std::to_string(size[1]);
+    EXPECT_THAT(errorOf([&] { checkImageSize("x.png", size[0], size[1], size[2]); }),
+                HasSubstr("x.png: image claims " + claim))
+        << claim << "x" << size[2];
+  }
+  const std::vector<std::array<int64_t, 3>> empty = {{0, 1, 4}, {1, 0, 4}, {1, 1, 0}};
+  for (const auto& size : empty)
+    EXPECT_THAT(errorOf([&] { checkImageSize("x.png", size[0], size[1], size[2]); }),
+                HasSubstr("has no pixels"));
+  // Through a file: a PNG whose header claims 16384x1 passes the size check (and then lacks
+  // the data); 16385x1 is refused by it.
+  TempDir dir;
+  writeFile(dir / "side.png", pngClaiming(16384, 1));
+  EXPECT_THAT(errorOf([&] { loadImage(dir / "side.png"); }), Not(HasSubstr("image claims")));
+  writeFile(dir / "side.png", pngClaiming(16385, 1));
+  EXPECT_THAT(errorOf([&] { loadImage(dir / "side.png"); }),
+              HasSubstr("side.png: image claims 16385x1"));
 }
 
 }  // namespace
