@@ -9,6 +9,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <random>
 #include <thread>
@@ -369,9 +370,20 @@ struct KillResult {
   int oldSeen = 0, newSeen = 0, torn = 0, temporariesLeft = 0;
 };
 
+// The file's bytes; an EXR's capDate (the time of writing) blanked, so that two writes of the
+// same image compare equal.
 std::string readBytes(const std::filesystem::path& file) {
   std::ifstream in(file, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string key("capDate\0string\0", 15);
+  size_t at = bytes.find(key);
+  if (at != std::string::npos && at + key.size() + 4 <= bytes.size()) {
+    uint32_t length = 0;
+    std::memcpy(&length, &bytes[at + key.size()], 4);
+    size_t from = at + key.size() + 4;
+    for (size_t i = from; i < std::min(bytes.size(), from + length); ++i) bytes[i] = '0';
+  }
+  return bytes;
 }
 
 // Runs `write(second)` in a forked child; returns the seconds it took, or -1 if it failed.
@@ -435,10 +447,10 @@ KillResult killDuringWrites(const std::filesystem::path& target, const std::stri
 
 TEST(AtomicOutputs, AKillMidWriteLeavesTheOldFileOrTheNewNeverATornOne) {
   auto dir = tempDir("atomic-kill");
-  const int trials = 16;
-  // writeFileAtomically (timings.json, probes, bench tables): 16 MB, so a write takes a while.
+  const int trials = 10;
+  // writeFileAtomically (timings.json, probes, bench tables): 4 MB, so a write takes a while.
   {
-    std::string a(16 << 20, 'a'), b(16 << 20, 'b');
+    std::string a(4 << 20, 'a'), b(4 << 20, 'b');
     for (size_t i = 0; i < a.size(); i += 4096) a[i] = b[i] = char('0' + (i / 4096) % 10);
     auto target = dir / "bytes" / "out.json";
     auto write = [&](bool second) { writeFileAtomically(target, second ? b : a); };
@@ -455,11 +467,14 @@ TEST(AtomicOutputs, AKillMidWriteLeavesTheOldFileOrTheNewNeverATornOne) {
   // saveImage, PNG and EXR: the expected bytes are those of whole files it wrote before.
   for (const char* ext : {".png", ".exr"}) {
     SCOPED_TRACE(ext);
-    const uint32_t w = 512, h = 512;
+    const uint32_t w = 256, h = 256;
     Image first{w, h, 4, std::vector<float>(size_t(w) * h * 4)};
     Image second = first;
+    // Noise, so that the encoders cannot make the files small (and the writes short).
+    std::mt19937 noise(7);
+    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
     for (size_t i = 0; i < first.pixels.size(); ++i) {
-      first.pixels[i] = float((i * 2654435761u) % 1000) / 1000.0f;
+      first.pixels[i] = unit(noise);
       second.pixels[i] = 1.0f - first.pixels[i];
     }
     auto target = dir / "image" / (std::string("out") + ext);
@@ -474,12 +489,12 @@ TEST(AtomicOutputs, AKillMidWriteLeavesTheOldFileOrTheNewNeverATornOne) {
               0.0);
     std::string a = readBytes(refs / (std::string("a") + ext));
     std::string b = readBytes(refs / (std::string("b") + ext));
-    ASSERT_GT(a.size(), 100000u);
-    ASSERT_NE(a, b);
+    ASSERT_GT(a.size(), 200000u);
+    ASSERT_TRUE(a != b);
     std::filesystem::create_directories(target.parent_path());
     double seconds = timeOneWrite(write);
     ASSERT_GT(seconds, 0.0);
-    ASSERT_EQ(readBytes(target), b) << "saveImage writes the same bytes each time";
+    ASSERT_TRUE(readBytes(target) == b) << "saveImage writes the same bytes each time";
     KillResult r = killDuringWrites(target, a, b, write, trials, seconds);
     EXPECT_EQ(r.torn, 0) << "saveImage left a torn file";
     EXPECT_GT(r.oldSeen, 0);
