@@ -28,7 +28,8 @@
 3. The others are tested: first the tests nearest the file (the suites of the test sources
    that name the pass folder or the file), with --gtest_fail_fast so a mutant stops at its
    first failing test; if they all pass and --suite is given, the whole ctest suite with
-   --stop-on-failure. Killed: a test failed (or timed out); survived: none did.
+   --stop-on-failure. Killed: a test failed; survived: none did; timeout: the tests ran past
+   --timeout (not counted: slow tests or a hang, no evidence either way).
 4. tests/mutants-equivalent.json lists survivors judged equivalent by hand, each with a
    one-line reason; they are reported as "equivalent (judged)" and do not count.
 The score (killed / (killed + survived)) is printed per folder and per file, and the table
@@ -516,7 +517,8 @@ def main(argv):
                                   for l in out.splitlines()
                                   if " - " in l and l.rstrip().endswith(")") and "Failed" in l]
                     if code == 124:
-                        status, detail = "killed", f"timed out ({stage})"
+                        # Slow tests or a hang: no evidence either way, and not counted.
+                        status, detail = "timeout", f"tests ran past --timeout ({stage})"
                     elif code != 0:
                         status, detail = "killed", (failed[0] if failed else f"exit {code}")
                     else:
@@ -527,7 +529,7 @@ def main(argv):
             # Objects back as they were. Once linked, they are stamped new so that what linked
             # the mutant's code relinks (the source has its old time stamp: nothing
             # recompiles); the relink waits for the next build or the next GLSL mutant's tests.
-            linked = status in ("killed", "survived", None) or detail == "does not link"
+            linked = status in ("killed", "survived", "timeout", None) or detail == "does not link"
             for o, copy in backups:
                 shutil.copy2(copy, build / o)
                 if linked:
@@ -571,14 +573,14 @@ def summarize(results, total, args):
         groups = defaultdict(list)
         for r in results:
             groups[key(r["file"])].append(r)
-        lines += [f"| {title} | killed | survived | score | invalid | equivalent | skipped |",
-                  "|---|---|---|---|---|---|---|"]
+        lines += [f"| {title} | killed | survived | score | invalid | equivalent | skipped | timeout |",
+                  "|---|---|---|---|---|---|---|---|"]
         for name in sorted(groups):
             rows = groups[name]
             k, s, rate = score(rows)
             n = lambda st: sum(r["status"] == st for r in rows)
             lines.append(f"| {name} | {k} | {s} | {rate} | {n('invalid')} | {n('equivalent')} | "
-                         f"{n('skipped')} |")
+                         f"{n('skipped')} | {n('timeout')} |")
         lines.append("")
     lines += ["| mutant | change | result | s | detail |", "|---|---|---|---|---|"]
     for r in results:
