@@ -9,6 +9,7 @@
 #include <array>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <random>
@@ -392,6 +393,7 @@ double timeOneWrite(Write write) {
   auto start = std::chrono::steady_clock::now();
   pid_t child = fork();
   if (child == 0) {
+    alarm(30);  // a child that hangs dies, and the test says so
     try {
       write(true);
     } catch (...) {
@@ -446,6 +448,25 @@ KillResult killDuringWrites(const std::filesystem::path& target, const std::stri
 }
 
 TEST(AtomicOutputs, AKillMidWriteLeavesTheOldFileOrTheNewNeverATornOne) {
+  // A forked child has only the forking thread: a library whose worker threads an earlier test
+  // in this process started (OpenImageIO's) could wait for them for ever in the child. So the
+  // body runs in a fresh process of this binary, where nothing ran before it.
+  if (!std::getenv("GUIDEGRAPH_ATOMIC_KILL_BODY")) {
+    std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+    CommandResult r{-1, ""};
+    FILE* pipe = popen(("GUIDEGRAPH_ATOMIC_KILL_BODY=1 " + self +
+                        " --gtest_filter=AtomicOutputs.AKillMidWrite* 2>&1")
+                           .c_str(),
+                       "r");
+    ASSERT_NE(pipe, nullptr);
+    char buffer[4096];
+    size_t n;
+    while ((n = fread(buffer, 1, sizeof buffer, pipe)) > 0) r.output.append(buffer, n);
+    int status = pclose(pipe);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << r.output;
+    EXPECT_THAT(r.output, HasSubstr("[  PASSED  ] 1 test")) << r.output;
+    return;
+  }
   auto dir = tempDir("atomic-kill");
   const int trials = 10;
   // writeFileAtomically (timings.json, probes, bench tables): 4 MB, so a write takes a while.
