@@ -90,4 +90,5 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/guidegraphConfigVersion.c
   VERSION ${PROJECT_VERSION} COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/guidegraphConfig.cmake
   ${PROJECT_BINARY_DIR}/guidegraphConfigVersion.cmake
+  ${CMAKE_CURRENT_LIST_DIR}/GuidegraphGraphTest.cmake
   DESTINATION ${GUIDEGRAPH_INSTALL_CMAKE_DIR})

@@ -54,6 +54,8 @@ add_executable(guidegraph_tests
   fuzz_regressions_test.cpp
   ceiling_fit_test.cpp
   peer_export_test.cpp
+  graph_test_stats_test.cpp
+  graph_test_cli_test.cpp
 )
 # meshoptimizer's and Draco's encoders write the compressed test files.
 target_link_libraries(guidegraph_tests PRIVATE guidegraph guidegraph_scene guidegraph_passes guidegraph_cli_lib GTest::gmock GTest::gtest_main

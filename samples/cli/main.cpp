@@ -14,6 +14,7 @@
 #include "commands.h"
 #include "compare.h"
 #include "flicker_bench.h"
+#include "graph_test.h"
 #include "guidegraph/error.h"
 #include "peer_export.h"
 #include "reference_cache.h"
@@ -179,6 +180,18 @@ int main(int argc, char** argv) {
   flickerCmd->add_option("--reference-spp", flicker.referenceSpp, "samples of the references");
   flickerCmd->add_option("--out", flicker.out, "folder for flicker.md, .csv and .png");
 
+  TestOptions test;
+  CLI::App* testCmd = app.add_subcommand(
+      "test", "graph regression tests: render a manifest's cases and judge them against goldens");
+  addCommon(testCmd);
+  testCmd->add_option("manifest", test.manifest, "test manifest JSON (docs/testing.md)")->required();
+  testCmd->add_flag("--update", test.update, "render and write the goldens instead of testing");
+  testCmd->add_option("--junit", test.junit, "also write JUnit XML to this file");
+  testCmd->add_option("--report", test.report, "also write report.md and PNGs to this folder");
+  testCmd->add_option("--filter", test.filter, "only the cases whose names match (* and ?)");
+  testCmd->add_option("--seed-base", test.seedBase, "first seed of statistical renders (all cases)")
+      ->check(CLI::Range(int64_t(0), int64_t(2147483647)));
+
   std::string graphFile, graphSize = "320x180";
   bool dot = false;
   CLI::App* graphCmd = app.add_subcommand("graph", "validate a graph and print its compiled form");
@@ -253,6 +266,7 @@ int main(int argc, char** argv) {
     if (*qualityCmd) return guidegraph::cli::benchQuality(common, qualitySpec, qualityOut);
     if (*ceilingCmd) return guidegraph::cli::benchCeiling(common, ceilingSpec, ceilingOut);
     if (*flickerCmd) return guidegraph::cli::benchFlicker(common, flicker);
+    if (*testCmd) return guidegraph::cli::graphTest(common, test);
     if (*graphCmd) return guidegraph::cli::graph(common, graphFile, graphSize, dot, graphScene);
     if (*passesCmd) return guidegraph::cli::passes(common, markdown, jsonSchema);
     if (*viewCmd) {

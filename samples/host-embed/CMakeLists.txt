@@ -29,3 +29,9 @@ add_dependencies(host-embed host_embed_shaders)
 target_link_libraries(host-embed PRIVATE guidegraph::guidegraph guidegraph::scene Vulkan::Vulkan)
 target_compile_definitions(host-embed PRIVATE
   HOST_EMBED_SHADER_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+
+# The host's own graph regression tests: one ctest test per case of tests/manifest.json, each
+# `guidegraph test tests/manifest.json --filter <case>` (docs/testing.md). Run with ctest.
+enable_testing()
+guidegraph_add_graph_test(NAME host_graphs MANIFEST ${CMAKE_CURRENT_SOURCE_DIR}/tests/manifest.json
+  ARGS --validate TIMEOUT 300)
