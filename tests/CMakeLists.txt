@@ -88,3 +88,9 @@ endif()
 gtest_discover_tests(guidegraph_tests
   PROPERTIES ENVIRONMENT "GUIDEGRAPH_DEVICE=lavapipe"
   DISCOVERY_TIMEOUT 60)
+# The project's own graph tests (tests/graphs/manifest.json, docs/testing.md): one ctest test per
+# case, `guidegraph test ... --filter <case> --validate`, as a host project registers its own.
+include(${PROJECT_SOURCE_DIR}/cmake/GuidegraphGraphTest.cmake)
+guidegraph_add_graph_test(NAME graphs MANIFEST ${CMAKE_CURRENT_SOURCE_DIR}/graphs/manifest.json
+  COMMAND $<TARGET_FILE:guidegraph_cli> ARGS --validate
+  ENVIRONMENT GUIDEGRAPH_DEVICE=lavapipe LABELS graphs TIMEOUT 300)

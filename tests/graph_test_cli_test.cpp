@@ -8,7 +8,9 @@
 #include <sstream>
 
 #include "graph_test_golden.h"
+#include "guidegraph/gpu_scene.h"
 #include "guidegraph/image_io.h"
+#include "guidegraph/resource.h"
 #include "test_common.h"
 
 namespace guidegraph::test {
@@ -43,7 +45,8 @@ std::string readText(const std::filesystem::path& file) {
 
 // A manifest of one case on graphs/pattern.json: the tone-mapped image exactly, the noisy
 // accumulation statistically.
-std::filesystem::path writeManifest(const std::filesystem::path& dir, const std::string& extra = "") {
+std::filesystem::path writeManifest(const std::filesystem::path& dir,
+                                    const std::string& extra = "") {
   auto file = dir / "manifest.json";
   std::ofstream(file) << R"({"cases": [{"name": "pattern", "graph": ")" +
                              (sourceDir() / "graphs" / "pattern.json").string() +
@@ -72,7 +75,8 @@ TEST(GraphTestCli, UpdateThenPassThenCatchABiasedGolden) {
   Run pass = cli(manifest.string() + " --junit " + (dir / "junit.xml").string());
   EXPECT_EQ(pass.code, 0) << pass.output;
   EXPECT_THAT(pass.output, HasSubstr("PASS    pattern"));
-  EXPECT_THAT(readText(dir / "junit.xml"), HasSubstr("<testcase classname=\"manifest\" name=\"pattern\""));
+  EXPECT_THAT(readText(dir / "junit.xml"),
+              HasSubstr("<testcase classname=\"manifest\" name=\"pattern\""));
   EXPECT_EQ(cli(manifest.string() + " --seed-base 777").code, 0);
 
   // A 5% brighter golden: the statistical check fails, the exact one passes.
@@ -86,7 +90,8 @@ TEST(GraphTestCli, UpdateThenPassThenCatchABiasedGolden) {
   EXPECT_THAT(fail.output, HasSubstr("ok   tonemap.output [exact]: identical"));
   EXPECT_THAT(fail.output, HasSubstr("FAIL source.color [statistical]"));
   EXPECT_THAT(readText(dir / "junit.xml"), HasSubstr("<failure message=\"source.color"));
-  EXPECT_THAT(readText(dir / "report" / "report.md"), HasSubstr("pattern.source.color.pvalues.png"));
+  EXPECT_THAT(readText(dir / "report" / "report.md"),
+              HasSubstr("pattern.source.color.pvalues.png"));
   EXPECT_TRUE(std::filesystem::exists(dir / "report" / "pattern.source.color.pvalues.png"));
   EXPECT_TRUE(std::filesystem::exists(dir / "report" / "pattern.source.color.difference.png"));
 
@@ -130,14 +135,52 @@ TEST(GraphTestCli, NonFiniteOutputsAreNamedErrors) {
 
 TEST(GraphTestCli, BadManifestsFailBeforeRendering) {
   auto dir = tempDir("graph-test-bad");
-  std::ofstream(dir / "m.json") << R"({"cases": [{"name": "x", "graph": ")" +
-                                       (sourceDir() / "graphs" / "pattern.json").string() +
-                                       R"(", "checks": [{"output": "nosuch.color", "mode": "exact"}]}]})";
+  std::ofstream(dir / "m.json")
+      << R"({"cases": [{"name": "x", "graph": ")" +
+             (sourceDir() / "graphs" / "pattern.json").string() +
+             R"(", "checks": [{"output": "nosuch.color", "mode": "exact"}]}]})";
   Run r = cli((dir / "m.json").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.output, HasSubstr("m.json: cases[0].checks[0].output: expected \"pass.port\" of a "
                                   "pass in "));
   EXPECT_THAT(r.output, HasSubstr("got \"nosuch.color\" (no pass 'nosuch')"));
+}
+
+// guidegraph test renders every seed of a case with one graph (setSeed + reset): the frames must
+// be those of a graph built with that seed, whatever ran before.
+class GraphSeedReuse : public GraphTest {};
+
+TEST_F(GraphSeedReuse, ResetWithANewSeedRendersAsAFreshGraph) {
+  auto scene = providedScene("cornell-indirect");
+  GpuScene gpuScene(device, scene);
+  for (const char* name : {"pg_world_svgf.json", "reference.json", "pg_debug.json"}) {
+    GraphDesc desc = GraphDesc::load(sourceDir() / "graphs" / name);
+    desc.markOutput("trace.color");
+    GraphOptions options;
+    options.width = 24;
+    options.height = 16;
+    options.scene = &gpuScene;
+    options.seed = 9;
+    Graph reused(device, registry, *shaders, desc, options);
+    reused.setCamera(scene->cameraAt(0.5f));
+    for (int f = 0; f < 3; ++f) reused.execute();
+    reused.setSeed(5);
+    reused.reset();
+    reused.setCamera(scene->camera);
+    options.seed = 5;
+    Graph fresh(device, registry, *shaders, desc, options);
+    EXPECT_EQ(reused.seed(), 5u);
+    for (int f = 0; f < 3; ++f) {
+      reused.execute();
+      fresh.execute();
+      for (const std::string& output : fresh.outputs()) {
+        if (fresh.isBuffer(output)) continue;
+        EXPECT_EQ(readTexture(device, reused.texture(output)),
+                  readTexture(device, fresh.texture(output)))
+            << name << " " << output << " frame " << f;
+      }
+    }
+  }
 }
 
 }  // namespace

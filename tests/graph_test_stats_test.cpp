@@ -1,12 +1,13 @@
 // `guidegraph test` (docs/testing.md): its statistics against known values, its verdicts on
 // synthetic block statistics, the golden file format, and the manifest's named errors.
+#include "graph_test_stats.h"
+
 #include <array>
 #include <cmath>
 #include <fstream>
 #include <random>
 
 #include "graph_test.h"
-#include "graph_test_stats.h"
 #include "test_common.h"
 
 namespace guidegraph::test {
@@ -214,7 +215,8 @@ class GraphTestManifest : public ::testing::Test {
 TEST_F(GraphTestManifest, AcceptsAWholeCaseAndTakesDefaults) {
   auto file = dir_ / "ok.json";
   std::ofstream(file) << R"({"defaults": {"size": "32x18", "seeds": 8, "alpha": 0.01},
-    "cases": [{"name": "a", "graph": ")" + graph() + R"(", "frames": 2,
+    "cases": [{"name": "a", "graph": ")" +
+                             graph() + R"(", "frames": 2,
       "checks": [{"output": "tonemap.output", "mode": "exact"},
                  {"output": "accumulate.output", "mode": "statistical", "block": 4,
                   "max_variance_ratio": 2}]}]})";
@@ -246,9 +248,10 @@ TEST_F(GraphTestManifest, NamesTheFileAndFieldOfEachMistake) {
               HasSubstr("m.json: cases[0].frames: expected an integer in [1, 100000], got 0"));
   EXPECT_THAT(errorOf(R"({"cases": [{"name": "a", "size": "big", )" + g + ", " + check + "}]}"),
               HasSubstr("m.json: cases[0].size 'big': expected WxH"));
-  EXPECT_THAT(errorOf(R"({"defaults": {"seeds": "many"}, "cases": [{"name": "a", )" + g + ", " +
-                      check + "}]}"),
-              HasSubstr("m.json: defaults.seeds: expected an integer in [4, 100000], got \"many\""));
+  EXPECT_THAT(
+      errorOf(R"({"defaults": {"seeds": "many"}, "cases": [{"name": "a", )" + g + ", " + check +
+              "}]}"),
+      HasSubstr("m.json: defaults.seeds: expected an integer in [4, 100000], got \"many\""));
   EXPECT_THAT(errorOf(R"({"cases": [{"name": "a", )" + g +
                       R"(, "checks": [{"output": "tonemap.output", "mode": "fuzzy"}]}]})"),
               HasSubstr("m.json: cases[0].checks[0].mode: expected exact, tolerance or "

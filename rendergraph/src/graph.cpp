@@ -67,6 +67,14 @@ void Graph::setCamera(const Camera& camera) {
   impl_->camera = camera;
 }
 
+void Graph::setSeed(uint32_t seed) {
+  impl_->options.seed = seed;
+}
+
+uint32_t Graph::seed() const {
+  return impl_->options.seed;
+}
+
 void Graph::reset() {
   impl_->historyValid = false;
   impl_->hasPreviousCamera = false;

@@ -40,6 +40,9 @@ struct Prepared {
   GraphDesc desc;
   std::shared_ptr<const Scene> scene;
   GpuScene* gpuScene = nullptr;
+  // Built on the first render; later seeds reuse it (Graph::setSeed and reset), since building
+  // costs far more than a small frame.
+  std::shared_ptr<Graph> graph;
 };
 
 struct Runner {
@@ -49,12 +52,14 @@ struct Runner {
   std::map<std::string, std::pair<std::shared_ptr<const Scene>, std::unique_ptr<GpuScene>>> scenes;
 
   // Errors name the manifest and the case (the graph's own errors name the graph file too).
-  Prepared prepare(const CaseSpec& c, const std::string& manifest) {
+  Prepared prepare(const CaseSpec& c, const std::string& manifest,
+                   const std::vector<std::string>& extraParams) {
     Prepared p;
     p.spec = &c;
     try {
       p.desc = GraphDesc::load(c.graph);
       applyParams(p.desc, c.params, registry);
+      applyParams(p.desc, extraParams, registry);
       checkPassParams(p.desc, registry);
     } catch (const Error& e) {
       throw Error(manifest + ": " + c.where + " \"" + c.name + "\": " + e.what());
@@ -62,8 +67,9 @@ struct Runner {
     for (const CheckSpec& check : c.checks) {
       std::string pass = check.output.substr(0, check.output.find('.'));
       if (!p.desc.findPass(pass))
-        throw Error(manifest + ": " + check.where + ".output: expected \"pass.port\" of a pass in " +
-                    c.graph.string() + ", got \"" + check.output + "\" (no pass '" + pass + "')");
+        throw Error(manifest + ": " + check.where +
+                    ".output: expected \"pass.port\" of a pass in " + c.graph.string() +
+                    ", got \"" + check.output + "\" (no pass '" + pass + "')");
       p.desc.markOutput(check.output);
     }
     if (!c.scene.empty()) {
@@ -100,16 +106,22 @@ struct Runner {
 
   // Renders the case with one seed; per output in `outputs`, the mean of the last `average`
   // frames. Throws naming the case, output and seed on NaN or infinity.
-  std::map<std::string, Image> render(const Prepared& p, uint32_t seed,
+  std::map<std::string, Image> render(Prepared& p, uint32_t seed,
                                       const std::vector<const CheckSpec*>& outputs,
                                       uint32_t average, bool* display = nullptr) {
     const CaseSpec& c = *p.spec;
-    GraphOptions options;
-    options.width = c.width;
-    options.height = c.height;
-    options.seed = seed;
-    options.scene = p.gpuScene;
-    Graph graph(device, registry, shaders, p.desc, options);
+    if (!p.graph) {
+      GraphOptions options;
+      options.width = c.width;
+      options.height = c.height;
+      options.seed = seed;
+      options.scene = p.gpuScene;
+      p.graph = std::make_shared<Graph>(device, registry, shaders, p.desc, options);
+    }
+    Graph& graph = *p.graph;
+    graph.setSeed(seed);
+    graph.reset();
+    if (p.scene) graph.setCamera(p.scene->camera);
     std::map<std::string, Image> images;
     for (uint32_t f = 0; f < c.frames; ++f) {
       if (p.scene && c.animate) graph.setCamera(p.scene->cameraAt(float(f) / float(c.fps)));
@@ -183,8 +195,7 @@ Json caseInputs(const CaseSpec& c, const std::filesystem::path& manifestDir) {
 std::string firstDifference(const Json& golden, const Json& now, const std::string& path) {
   if (golden.is_object() && now.is_object()) {
     for (const auto& [key, value] : golden.items()) {
-      if (!now.contains(key))
-        return path + "." + key + ": the golden has it, this run does not";
+      if (!now.contains(key)) return path + "." + key + ": the golden has it, this run does not";
       std::string d = firstDifference(value, now[key], path + "." + key);
       if (!d.empty()) return d;
     }
@@ -246,7 +257,7 @@ struct SeedRuns {
   std::map<std::string, Image> mean;
 };
 
-SeedRuns runSeeds(Runner& runner, const Prepared& p, uint32_t base, uint32_t count, bool* display) {
+SeedRuns runSeeds(Runner& runner, Prepared& p, uint32_t base, uint32_t count, bool* display) {
   SeedRuns runs;
   std::vector<const CheckSpec*> stat = checksOf(*p.spec, true);
   std::map<std::string, std::vector<Image>> images;
@@ -268,7 +279,7 @@ std::string goldenFile(const std::filesystem::path& dir, const std::string& outp
 }
 
 // --update: renders the golden of one case and writes it; returns what changed against the old.
-std::string updateCase(Runner& runner, const Manifest& m, const Prepared& p) {
+std::string updateCase(Runner& runner, const Manifest& m, Prepared& p) {
   const CaseSpec& c = *p.spec;
   std::filesystem::path dir = m.goldens / c.name;
   std::filesystem::create_directories(dir);
@@ -291,8 +302,8 @@ std::string updateCase(Runner& runner, const Manifest& m, const Prepared& p) {
         Image old = loadImage(image);
         matchChannels(old, now.channels);
         if (old.width != now.width || old.height != now.height) {
-          change = "size " + sizeText(old.width, old.height) + " -> " +
-                   sizeText(now.width, now.height);
+          change =
+              "size " + sizeText(old.width, old.height) + " -> " + sizeText(now.width, now.height);
         } else {
           double maxAbs = 0;
           for (size_t i = 0; i < now.pixels.size(); ++i)
@@ -315,7 +326,8 @@ std::string updateCase(Runner& runner, const Manifest& m, const Prepared& p) {
             double largest = 0;
             for (size_t b = 0; b < stats.blocks.size(); ++b) {
               double scale = std::max(std::fabs(old.blocks[b].mean), 1e-6);
-              largest = std::max(largest, std::fabs(stats.blocks[b].mean - old.blocks[b].mean) / scale);
+              largest =
+                  std::max(largest, std::fabs(stats.blocks[b].mean - old.blocks[b].mean) / scale);
             }
             change = std::string(r.passed ? "no significant change" : "changed") + " (" +
                      r.summary + "; largest block-mean change " + fmt("%.2f%%", 100 * largest) +
@@ -349,7 +361,7 @@ std::string updateCase(Runner& runner, const Manifest& m, const Prepared& p) {
 }
 
 // A test run of one case against its golden.
-void testCase(Runner& runner, const Manifest& m, const Prepared& p, int64_t seedBase,
+void testCase(Runner& runner, const Manifest& m, Prepared& p, int64_t seedBase,
               CaseResult& result) {
   const CaseSpec& c = *p.spec;
   std::filesystem::path dir = m.goldens / c.name;
@@ -371,8 +383,8 @@ void testCase(Runner& runner, const Manifest& m, const Prepared& p, int64_t seed
                 m.file.string() + " --update --filter " + c.name);
   const Json& outputs = golden.value("outputs", Json::object());
   for (const CheckSpec& check : c.checks) {
-    if (!outputs.contains(check.output) || outputs[check.output].value("mode", "") !=
-                                               std::string(modeName(check.mode)))
+    if (!outputs.contains(check.output) ||
+        outputs[check.output].value("mode", "") != std::string(modeName(check.mode)))
       throw Error(g + ": outputs." + check.output + ": expected a " + modeName(check.mode) +
                   " golden (" + m.file.string() + ": " + check.where + "), got " +
                   (outputs.contains(check.output) ? outputs[check.output].value("mode", "?")
@@ -384,15 +396,14 @@ void testCase(Runner& runner, const Manifest& m, const Prepared& p, int64_t seed
   if (c.hasDeterministic())
     deterministic = runner.render(p, c.deterministicSeed, checksOf(c, false), 1, display);
   SeedRuns runs;
-  if (c.hasStatistical())
-    runs = runSeeds(runner, p, seedBase >= 0 ? uint32_t(seedBase) : c.seedBase, c.seeds, display);
+  if (c.hasStatistical()) runs = runSeeds(runner, p, uint32_t(seedBase), c.seeds, display);
   for (const CheckSpec& check : c.checks) {
     CheckResult r;
     r.spec = &check;
     r.display = display[&check - &c.checks[0]];
     std::string imageFile = goldenFile(dir, check.output, ".exr");
     r.result = check.mode == CheckMode::Statistical ? runs.mean.at(check.output)
-                                                     : deterministic.at(check.output);
+                                                    : deterministic.at(check.output);
     r.reference = loadGoldenImage(imageFile, c, r.result.channels);
     matchChannels(r.reference, r.result.channels);
     if (r.reference.width != r.result.width || r.reference.height != r.result.height)
@@ -463,8 +474,8 @@ void judgeStatistical(const CheckSpec& spec, const BlockStats& test, const Block
   for (size_t b = 0; b < count; ++b) p.push_back(stats::welch(test.blocks[b], golden.blocks[b]).p);
   stats::PooledRatio ratio;
   if (spec.maxVarianceRatio > 0) {
-    ratio = stats::pooledVarianceRatio(test.blocks, golden.blocks, spec.maxVarianceRatio,
-                                       spec.alpha);
+    ratio =
+        stats::pooledVarianceRatio(test.blocks, golden.blocks, spec.maxVarianceRatio, spec.alpha);
     p.push_back(ratio.p);
   }
   std::vector<double> adjusted = stats::holmAdjust(p);
@@ -511,7 +522,8 @@ int graphTest(const CommonOptions& common, const TestOptions& options) {
   }
   for (const CaseSpec* c : cases) {
     for (const CheckSpec& check : c->checks)
-      if (&check - &c->checks[0] >= 64) throw Error(options.manifest + ": " + check.where + ": at most 64 checks per case");
+      if (&check - &c->checks[0] >= 64)
+        throw Error(options.manifest + ": " + check.where + ": at most 64 checks per case");
   }
   Device device(deviceOptions(common));
   PassRegistry registry;
@@ -522,39 +534,60 @@ int graphTest(const CommonOptions& common, const TestOptions& options) {
   // fails the run at once.
   std::vector<Prepared> prepared;
   for (const CaseSpec* c : cases) {
-    prepared.push_back(runner.prepare(*c, options.manifest));
+    prepared.push_back(runner.prepare(*c, options.manifest, options.params));
   }
   std::vector<CaseResult> results;
   int failures = 0;
-  for (const Prepared& p : prepared) {
-    CaseResult result;
-    result.spec = p.spec;
-    auto start = std::chrono::steady_clock::now();
-    std::string note;
-    try {
-      if (options.update)
-        note = updateCase(runner, manifest, p);
-      else
-        testCase(runner, manifest, p, options.seedBase, result);
-    } catch (const Error& e) {
-      result.status = CaseResult::Status::Error;
-      result.message = e.what();
+  if (options.update && (options.repeat > 1 || !options.params.empty()))
+    throw Error("--update: not with --repeat or --param (goldens come from the manifest alone)");
+  for (Prepared& p : prepared) {
+    for (uint32_t run = 0; run < options.repeat; ++run) {
+      CaseResult result;
+      result.spec = p.spec;
+      auto start = std::chrono::steady_clock::now();
+      std::string note;
+      try {
+        if (options.update) {
+          note = updateCase(runner, manifest, p);
+        } else {
+          int64_t base = options.seedBase >= 0 ? options.seedBase : int64_t(p.spec->seedBase);
+          testCase(runner, manifest, p, base + int64_t(run) * p.spec->seeds, result);
+        }
+      } catch (const Error& e) {
+        result.status = CaseResult::Status::Error;
+        result.message = e.what();
+      }
+      result.seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      const char* status = result.status == CaseResult::Status::Pass
+                               ? (options.update ? "UPDATED" : "PASS")
+                           : result.status == CaseResult::Status::Fail ? "FAIL"
+                                                                       : "ERROR";
+      std::printf("%-7s %s (%.1f s)\n", status, p.spec->name.c_str(), result.seconds);
+      if (options.update && result.status == CaseResult::Status::Pass)
+        std::printf("        %s\n", note.c_str());
+      for (const CheckResult& r : result.checks)
+        std::printf("        %s %s [%s]: %s\n", r.passed ? "ok  " : "FAIL", r.spec->output.c_str(),
+                    modeName(r.spec->mode), r.summary.c_str());
+      if (result.status == CaseResult::Status::Error)
+        std::fprintf(stderr, "guidegraph: %s\n", result.message.c_str());
+      if (result.status != CaseResult::Status::Pass) ++failures;
+      std::fflush(stdout);
+      results.push_back(std::move(result));
     }
-    result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const char* status = result.status == CaseResult::Status::Pass
-                             ? (options.update ? "UPDATED" : "PASS")
-                             : result.status == CaseResult::Status::Fail ? "FAIL" : "ERROR";
-    std::printf("%-7s %s (%.1f s)\n", status, p.spec->name.c_str(), result.seconds);
-    if (options.update && result.status == CaseResult::Status::Pass)
-      std::printf("        %s\n", note.c_str());
-    for (const CheckResult& r : result.checks)
-      std::printf("        %s %s [%s]: %s\n", r.passed ? "ok  " : "FAIL", r.spec->output.c_str(),
-                  modeName(r.spec->mode), r.summary.c_str());
-    if (result.status == CaseResult::Status::Error)
-      std::fprintf(stderr, "guidegraph: %s\n", result.message.c_str());
-    if (result.status != CaseResult::Status::Pass) ++failures;
-    std::fflush(stdout);
-    results.push_back(std::move(result));
+    p.graph.reset();  // its memory, before the next case's
+  }
+  if (options.repeat > 1) {
+    for (const Prepared& p : prepared) {
+      size_t failed = 0, runs = 0;
+      for (const CaseResult& r : results) {
+        if (r.spec != p.spec) continue;
+        ++runs;
+        failed += r.status != CaseResult::Status::Pass;
+      }
+      std::printf("%s: failed %zu of %zu runs (%.1f%%)\n", p.spec->name.c_str(), failed, runs,
+                  100.0 * double(failed) / double(std::max<size_t>(runs, 1)));
+    }
   }
   std::string suite = std::filesystem::path(options.manifest).stem().string();
   if (!options.junit.empty()) writeJUnit(options.junit, suite, results);

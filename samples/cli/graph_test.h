@@ -13,11 +13,16 @@ namespace guidegraph::cli {
 
 struct TestOptions {
   std::string manifest;
-  bool update = false;  // write the goldens instead of testing against them
-  std::string junit;    // JUnit XML file, when not empty
-  std::string report;   // folder for report.md and its PNGs, when not empty
-  std::string filter;   // shell pattern of case names, when not empty
+  bool update = false;    // write the goldens instead of testing against them
+  std::string junit;      // JUnit XML file, when not empty
+  std::string report;     // folder for report.md and its PNGs, when not empty
+  std::string filter;     // shell pattern of case names, when not empty
   int64_t seedBase = -1;  // >= 0: replaces every case's seed_base
+  // Measuring the verdict (docs/testing.md): each case's test run `repeat` times, run r with
+  // seed base (seed_base or --seed-base) + r x seeds; and overrides applied after the cases'
+  // own params, not part of what goldens record (a deliberate change to test the test with).
+  uint32_t repeat = 1;
+  std::vector<std::string> params;
 };
 
 // One check's outcome, with what a report shows of it.
@@ -25,7 +30,7 @@ struct CheckResult {
   const CheckSpec* spec = nullptr;
   bool passed = false;
   std::string summary;
-  bool display = false;  // the output is an 8-bit display image (shown as is)
+  bool display = false;     // the output is an 8-bit display image (shown as is)
   Image reference, result;  // the golden's image and this run's (mean over seeds: statistical)
   // statistical: per block, Holm-adjusted p-value of the mean test and variance ratio test/golden
   uint32_t blocksX = 0, blocksY = 0, block = 0;

@@ -128,9 +128,8 @@ BlockStats readBlockStats(const std::filesystem::path& file) {
                 std::to_string(s.height) + " in blocks of " + std::to_string(s.block));
   size_t count = size_t(s.blocksX) * s.blocksY;
   if (in.size() != kHeaderBytes + 24 * count)
-    throw Error(name + ": expected " + std::to_string(kHeaderBytes + 24 * count) +
-                " bytes for " + std::to_string(count) + " blocks, got " +
-                std::to_string(in.size()));
+    throw Error(name + ": expected " + std::to_string(kHeaderBytes + 24 * count) + " bytes for " +
+                std::to_string(count) + " blocks, got " + std::to_string(in.size()));
   s.blocks.resize(count);
   for (size_t b = 0; b < count; ++b) {
     stats::Moments& m = s.blocks[b];
@@ -140,7 +139,8 @@ BlockStats readBlockStats(const std::filesystem::path& file) {
     m.m4 = getF64(in, kHeaderBytes + 8 * (2 * count + b));
     if (!std::isfinite(m.mean) || !std::isfinite(m.variance) || !std::isfinite(m.m4))
       throw Error(name + ": block " + std::to_string(b) + " (" + std::to_string(b % s.blocksX) +
-                  ", " + std::to_string(b / s.blocksX) + "): expected finite statistics, got NaN "
+                  ", " + std::to_string(b / s.blocksX) +
+                  "): expected finite statistics, got NaN "
                   "or infinity");
   }
   return s;

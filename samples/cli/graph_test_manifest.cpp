@@ -96,14 +96,16 @@ class Fields {
 };
 
 const std::set<std::string> kCaseDefaults = {
-    "size",  "frames",    "seeds", "seed_base", "golden_seeds", "golden_seed_base", "alpha",
-    "block", "animate",   "fps",   "average_frames", "deterministic_seed", "scene"};
+    "size",  "frames", "seeds",   "seed_base", "golden_seeds",   "golden_seed_base",
+    "alpha", "block",  "animate", "fps",       "average_frames", "deterministic_seed",
+    "scene"};
 
 CheckSpec parseCheck(const std::string& file, const Json& json, const std::string& where,
                      const Json* defaults, const Json& caseJson) {
   CheckSpec check;
   check.where = where;
-  if (!json.is_object()) throw Error(file + ": " + where + ": expected an object, got " + shown(json));
+  if (!json.is_object())
+    throw Error(file + ": " + where + ": expected an object, got " + shown(json));
   Fields f(file, json, where);
   f.only({"output", "mode", "metric", "bound", "block", "alpha", "max_variance_ratio"});
   check.output = f.text("output", "", true);
@@ -137,8 +139,8 @@ CheckSpec parseCheck(const std::string& file, const Json& json, const std::strin
   if (check.mode == CheckMode::Statistical) {
     // The case's (and the defaults') block and alpha, unless the check sets its own.
     Fields inherited(file, caseJson, where.substr(0, where.rfind(".checks")), defaults);
-    check.block = json.contains("block") ? f.count("block", 8, 1, 256)
-                                         : inherited.count("block", 8, 1, 256);
+    check.block =
+        json.contains("block") ? f.count("block", 8, 1, 256) : inherited.count("block", 8, 1, 256);
     check.alpha = json.contains("alpha") ? f.number("alpha", 0.001, 0, 0.5, true)
                                          : inherited.number("alpha", 0.001, 0, 0.5, true);
     check.maxVarianceRatio = f.number("max_variance_ratio", 0, 1, 1e6);
@@ -154,7 +156,8 @@ CaseSpec parseCase(const std::string& file, const std::filesystem::path& folder,
                    const std::string& where, const Json* defaults) {
   CaseSpec c;
   c.where = where;
-  if (!json.is_object()) throw Error(file + ": " + where + ": expected an object, got " + shown(json));
+  if (!json.is_object())
+    throw Error(file + ": " + where + ": expected an object, got " + shown(json));
   Fields f(file, json, where, defaults);
   std::set<std::string> known = kCaseDefaults;
   known.insert({"name", "graph", "params", "checks", "description"});
@@ -192,14 +195,16 @@ CaseSpec parseCase(const std::string& file, const std::filesystem::path& folder,
   if (c.animate && c.scene.empty()) f.fail("animate", "needs a scene (its camera path)");
   if (json.contains("params")) {
     const Json& params = json["params"];
-    if (!params.is_array()) f.fail("params", "expected an array of \"pass.name=value\", got " + shown(params));
+    if (!params.is_array())
+      f.fail("params", "expected an array of \"pass.name=value\", got " + shown(params));
     for (size_t i = 0; i < params.size(); ++i) {
       const Json& p = params[i];
       std::string text = p.is_string() ? p.get<std::string>() : "";
       size_t dot = text.find('.'), eq = text.find('=');
       if (dot == std::string::npos || eq == std::string::npos || dot == 0 || dot > eq ||
           eq == dot + 1)
-        f.fail("params[" + std::to_string(i) + "]", "expected \"pass.name=value\", got " + shown(p));
+        f.fail("params[" + std::to_string(i) + "]",
+               "expected \"pass.name=value\", got " + shown(p));
       c.params.push_back(text);
     }
   }
@@ -234,9 +239,12 @@ bool CaseSpec::hasDeterministic() const {
 
 const char* modeName(CheckMode mode) {
   switch (mode) {
-    case CheckMode::Exact: return "exact";
-    case CheckMode::Tolerance: return "tolerance";
-    case CheckMode::Statistical: return "statistical";
+    case CheckMode::Exact:
+      return "exact";
+    case CheckMode::Tolerance:
+      return "tolerance";
+    case CheckMode::Statistical:
+      return "statistical";
   }
   return "?";
 }

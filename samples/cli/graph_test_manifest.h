@@ -27,14 +27,14 @@ struct CheckSpec {
 struct CaseSpec {
   std::string where;  // "cases[2]"
   std::string name;
-  std::filesystem::path graph;  // absolute
-  std::filesystem::path scene;  // absolute; empty for none
+  std::filesystem::path graph;       // absolute
+  std::filesystem::path scene;       // absolute; empty for none
   std::string graphText, sceneText;  // the manifest's own spelling (relative to it)
   uint32_t width = 48, height = 27;
   uint32_t frames = 4;
-  uint32_t seeds = 16;          // renders per statistical check in a test run
-  uint32_t seedBase = 0;        // their seeds: seedBase, seedBase + 1, ...
-  uint32_t goldenSeeds = 32;    // renders that --update averages
+  uint32_t seeds = 16;        // renders per statistical check in a test run
+  uint32_t seedBase = 0;      // their seeds: seedBase, seedBase + 1, ...
+  uint32_t goldenSeeds = 32;  // renders that --update averages
   uint32_t goldenSeedBase = 1000000;
   uint32_t deterministicSeed = 0;  // the seed of exact and tolerance checks (test and golden)
   uint32_t averageFrames = 1;      // statistical samples: mean of the last K frames

@@ -14,10 +14,18 @@ std::string xmlEscape(const std::string& text) {
   std::string out;
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20 && c != '\n' && c != '\t') break;
         out += c;
@@ -131,9 +139,9 @@ void writeJUnit(const std::string& file, const std::string& suite,
   }
   std::ostringstream xml;
   xml << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-      << "<testsuites>\n  <testsuite name=\"" << xmlEscape(suite) << "\" tests=\""
-      << results.size() << "\" failures=\"" << failures << "\" errors=\"" << errors
-      << "\" time=\"" << seconds(total) << "\">\n";
+      << "<testsuites>\n  <testsuite name=\"" << xmlEscape(suite) << "\" tests=\"" << results.size()
+      << "\" failures=\"" << failures << "\" errors=\"" << errors << "\" time=\"" << seconds(total)
+      << "\">\n";
   for (const CaseResult& r : results) {
     xml << "    <testcase classname=\"" << xmlEscape(suite) << "\" name=\""
         << xmlEscape(r.spec->name) << "\" time=\"" << seconds(r.seconds) << "\"";
@@ -175,8 +183,8 @@ void writeMarkdownReport(const std::string& dir, const std::string& manifest,
       checks += (checks.empty() ? "" : "<br>") + c.spec->output + " (" + modeName(c.spec->mode) +
                 "): " + (c.passed ? "ok" : "FAIL");
     if (r.status == CaseResult::Status::Error) checks = r.message;
-    md << "| " << r.spec->name << " | " << status << " | " << seconds(r.seconds) << " | "
-       << checks << " |\n";
+    md << "| " << r.spec->name << " | " << status << " | " << seconds(r.seconds) << " | " << checks
+       << " |\n";
   }
   for (const CaseResult& r : results) {
     if (r.status == CaseResult::Status::Pass) continue;
@@ -186,8 +194,9 @@ void writeMarkdownReport(const std::string& dir, const std::string& manifest,
       continue;
     }
     for (const CheckResult& c : r.checks) {
-      md << "### " << c.spec->output << " (" << modeName(c.spec->mode) << "): "
-         << (c.passed ? "ok" : "FAIL") << "\n\n" << c.summary << "\n\n";
+      md << "### " << c.spec->output << " (" << modeName(c.spec->mode)
+         << "): " << (c.passed ? "ok" : "FAIL") << "\n\n"
+         << c.summary << "\n\n";
       if (c.passed) continue;
       std::string stem = r.spec->name + "." + outputStem(c.spec->output);
       saveImage(folder / (stem + ".reference.png"), toDisplay(c.reference, c.display));
@@ -199,8 +208,7 @@ void writeMarkdownReport(const std::string& dir, const std::string& manifest,
          << ".reference.png) | ![](" << stem << ".result.png) | ![](" << stem
          << ".difference.png) |";
       if (!c.blockP.empty()) {
-        saveImage(folder / (stem + ".pvalues.png"),
-                  pValueMap(c, c.result.width, c.result.height));
+        saveImage(folder / (stem + ".pvalues.png"), pValueMap(c, c.result.width, c.result.height));
         md << " ![](" << stem << ".pvalues.png) |";
       }
       md << "\n\n";

@@ -184,13 +184,20 @@ int main(int argc, char** argv) {
   CLI::App* testCmd = app.add_subcommand(
       "test", "graph regression tests: render a manifest's cases and judge them against goldens");
   addCommon(testCmd);
-  testCmd->add_option("manifest", test.manifest, "test manifest JSON (docs/testing.md)")->required();
+  testCmd->add_option("manifest", test.manifest, "test manifest JSON (docs/testing.md)")
+      ->required();
   testCmd->add_flag("--update", test.update, "render and write the goldens instead of testing");
   testCmd->add_option("--junit", test.junit, "also write JUnit XML to this file");
   testCmd->add_option("--report", test.report, "also write report.md and PNGs to this folder");
   testCmd->add_option("--filter", test.filter, "only the cases whose names match (* and ?)");
   testCmd->add_option("--seed-base", test.seedBase, "first seed of statistical renders (all cases)")
       ->check(CLI::Range(int64_t(0), int64_t(2147483647)));
+  testCmd
+      ->add_option("--repeat", test.repeat,
+                   "measure the verdict: test each case N times on fresh seed bases")
+      ->check(CLI::Range(1u, 100000u));
+  testCmd->add_option("--param", test.params,
+                      "measure the verdict: override pass.name=value in every case; repeatable");
 
   std::string graphFile, graphSize = "320x180";
   bool dot = false;

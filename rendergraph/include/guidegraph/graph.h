@@ -122,6 +122,11 @@ class Graph {
   bool setParam(const std::string& pass, const std::string& param, const Json& value);
   // Starts over: history invalid and accumulation cleared on the next frame.
   void reset();
+  // The seed of the next frames (GraphOptions::seed), without rebuilding. With reset(), the
+  // frames that follow are those a graph built with this seed renders (`guidegraph test`
+  // renders many seeds with one graph).
+  void setSeed(uint32_t seed);
+  uint32_t seed() const;
   // The camera of the next executed frame; the previous frame's camera is kept for motion
   // vectors. Defaults to the scene's camera.
   void setCamera(const Camera& camera);
