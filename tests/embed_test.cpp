@@ -530,6 +530,22 @@ TEST(EmbedInstall, HostSampleBuildsAndRendersFromTheInstalledPackage) {
   for (float v : png.pixels) displaySum += v;
   EXPECT_GT(sum / double(hdr.pixels.size()), 1e-3);
   EXPECT_GT(displaySum / double(png.pixels.size()), 0.02);
+
+  // The host's graph tests, registered by guidegraph_add_graph_test from the installed package
+  // (one ctest test per case of samples/host-embed/tests/manifest.json), run with the installed
+  // command.
+  std::string ctest = (std::filesystem::path(cmake).parent_path() / "ctest").string();
+  std::string listed = (dir / "ctest-list.txt").string();
+  ASSERT_TRUE(run(ctest + " --test-dir " + build.string() + " -N > " + listed));
+  std::ifstream list(listed);
+  std::string tests((std::istreambuf_iterator<char>(list)), std::istreambuf_iterator<char>());
+  EXPECT_THAT(tests, ::testing::HasSubstr("host_graphs.post-tonemap"));
+  EXPECT_THAT(tests, ::testing::HasSubstr("host_graphs.post-accumulate"));
+  EXPECT_THAT(tests, ::testing::HasSubstr("Total Tests: 2"));
+  EXPECT_TRUE(run("cd " + dir.string() + " && env -u GUIDEGRAPH_PLUGIN_PATH -u " +
+                  "GUIDEGRAPH_SHADER_PATH GUIDEGRAPH_DEVICE=lavapipe GUIDEGRAPH_CACHE_DIR=" +
+                  (dir / "cache").string() + " " + ctest + " --test-dir " + build.string() +
+                  " --output-on-failure"));
 }
 #endif
 

@@ -18,14 +18,14 @@ namespace {
 
 using ::testing::HasSubstr;
 
-struct Run {
+struct CliRun {
   int code = -1;
   std::string output;
 };
 
-Run cli(const std::string& args) {
+CliRun cli(const std::string& args) {
   std::string command = std::string(GUIDEGRAPH_TEST_CLI) + " test " + args + " --validate 2>&1";
-  Run r;
+  CliRun r;
   FILE* pipe = popen(command.c_str(), "r");
   if (!pipe) return r;
   std::array<char, 4096> buffer;
@@ -60,11 +60,11 @@ std::filesystem::path writeManifest(const std::filesystem::path& dir,
 TEST(GraphTestCli, UpdateThenPassThenCatchABiasedGolden) {
   auto dir = tempDir("graph-test-cli");
   auto manifest = writeManifest(dir);
-  Run missing = cli(manifest.string());
+  CliRun missing = cli(manifest.string());
   EXPECT_EQ(missing.code, 1) << missing.output;
   EXPECT_THAT(missing.output, HasSubstr("golden.json: missing golden of case \"pattern\""));
 
-  Run update = cli(manifest.string() + " --update");
+  CliRun update = cli(manifest.string() + " --update");
   ASSERT_EQ(update.code, 0) << update.output;
   EXPECT_THAT(update.output, HasSubstr("UPDATED pattern"));
   auto golden = dir / "goldens" / "pattern";
@@ -72,7 +72,7 @@ TEST(GraphTestCli, UpdateThenPassThenCatchABiasedGolden) {
   EXPECT_TRUE(std::filesystem::exists(golden / "source.color.blocks"));
   EXPECT_TRUE(std::filesystem::exists(golden / "tonemap.output.exr"));
 
-  Run pass = cli(manifest.string() + " --junit " + (dir / "junit.xml").string());
+  CliRun pass = cli(manifest.string() + " --junit " + (dir / "junit.xml").string());
   EXPECT_EQ(pass.code, 0) << pass.output;
   EXPECT_THAT(pass.output, HasSubstr("PASS    pattern"));
   EXPECT_THAT(readText(dir / "junit.xml"),
@@ -83,7 +83,7 @@ TEST(GraphTestCli, UpdateThenPassThenCatchABiasedGolden) {
   cli::BlockStats stats = cli::readBlockStats(golden / "source.color.blocks");
   for (auto& b : stats.blocks) b.mean *= 1.05;
   cli::writeBlockStats(golden / "source.color.blocks", stats);
-  Run fail = cli(manifest.string() + " --report " + (dir / "report").string() + " --junit " +
+  CliRun fail = cli(manifest.string() + " --report " + (dir / "report").string() + " --junit " +
                  (dir / "junit.xml").string());
   EXPECT_EQ(fail.code, 1) << fail.output;
   EXPECT_THAT(fail.output, HasSubstr("FAIL    pattern"));
@@ -96,14 +96,14 @@ TEST(GraphTestCli, UpdateThenPassThenCatchABiasedGolden) {
   EXPECT_TRUE(std::filesystem::exists(dir / "report" / "pattern.source.color.difference.png"));
 
   // Updating again reports the change and restores a passing golden.
-  Run again = cli(manifest.string() + " --update");
+  CliRun again = cli(manifest.string() + " --update");
   EXPECT_EQ(again.code, 0) << again.output;
   EXPECT_THAT(again.output, HasSubstr("source.color: changed"));
   EXPECT_EQ(cli(manifest.string()).code, 0);
 
   // Other inputs than the golden's, or another device: named errors.
   writeManifest(dir, R"(, "params": ["source.intensity=1.02"])");
-  Run stale = cli(manifest.string());
+  CliRun stale = cli(manifest.string());
   EXPECT_EQ(stale.code, 1);
   EXPECT_THAT(stale.output, HasSubstr("golden.json: inputs.params: expected [] (the golden's), "
                                       "got [\"source.intensity=1.02\"] (now)"));
@@ -111,7 +111,7 @@ TEST(GraphTestCli, UpdateThenPassThenCatchABiasedGolden) {
   std::string json = readText(golden / "golden.json");
   json.replace(json.find("\"device\": \""), 11, "\"device\": \"another GPU ");
   std::ofstream(golden / "golden.json") << json;
-  Run device = cli(manifest.string());
+  CliRun device = cli(manifest.string());
   EXPECT_EQ(device.code, 1);
   EXPECT_THAT(device.output, HasSubstr("golden.json: device: expected"));
   EXPECT_THAT(cli(manifest.string() + " --filter nothing*").output,
@@ -127,7 +127,7 @@ TEST(GraphTestCli, NonFiniteOutputsAreNamedErrors) {
       "params": {"file": "nan.exr"}}}, "edges": [], "outputs": ["load.color"]})";
   std::ofstream(dir / "manifest.json") << R"({"cases": [{"name": "nan", "graph": "nan.json",
       "size": "4x4", "frames": 1, "checks": [{"output": "load.color", "mode": "exact"}]}]})";
-  Run r = cli((dir / "manifest.json").string() + " --update");
+  CliRun r = cli((dir / "manifest.json").string() + " --update");
   EXPECT_EQ(r.code, 1) << r.output;
   EXPECT_THAT(r.output, HasSubstr("output load.color, seed 0: 1 value(s) are NaN or infinite "
                                   "(first at pixel (1, 1))"));
@@ -139,7 +139,7 @@ TEST(GraphTestCli, BadManifestsFailBeforeRendering) {
       << R"({"cases": [{"name": "x", "graph": ")" +
              (sourceDir() / "graphs" / "pattern.json").string() +
              R"(", "checks": [{"output": "nosuch.color", "mode": "exact"}]}]})";
-  Run r = cli((dir / "m.json").string());
+  CliRun r = cli((dir / "m.json").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.output, HasSubstr("m.json: cases[0].checks[0].output: expected \"pass.port\" of a "
                                   "pass in "));
