@@ -84,7 +84,7 @@ TEST(GraphTestCli, UpdateThenPassThenCatchABiasedGolden) {
   for (auto& b : stats.blocks) b.mean *= 1.05;
   cli::writeBlockStats(golden / "source.color.blocks", stats);
   CliRun fail = cli(manifest.string() + " --report " + (dir / "report").string() + " --junit " +
-                 (dir / "junit.xml").string());
+                    (dir / "junit.xml").string());
   EXPECT_EQ(fail.code, 1) << fail.output;
   EXPECT_THAT(fail.output, HasSubstr("FAIL    pattern"));
   EXPECT_THAT(fail.output, HasSubstr("ok   tonemap.output [exact]: identical"));

@@ -275,6 +275,36 @@ TEST_F(GraphTestManifest, NamesTheFileAndFieldOfEachMistake) {
               HasSubstr("m.json: cases[0].animate: needs a scene"));
 }
 
+// docs/schema/test-manifest.schema.json, checked by an independent validator (jsonschema in
+// .venv, as tests/json_schema_test.cpp does for graphs): the shipped manifests are valid, and
+// manifests the command rejects the schema rejects too.
+TEST(GraphTestManifestSchema, ShippedManifestsAreValidAndBrokenOnesAreNot) {
+  auto python = sourceDir() / ".venv" / "bin" / "python";
+  if (!std::filesystem::exists(python))
+    GTEST_FAIL() << "the project's .venv is missing: run scripts/setup-python.sh";
+  auto dir = tempDir("graph-test-schema");
+  auto validate = [&](const std::filesystem::path& file) {
+    std::string command = "'" + python.string() + "' '" +
+                          (sourceDir() / "tests" / "validate_json_schema.py").string() + "' '" +
+                          (sourceDir() / "docs" / "schema" / "test-manifest.schema.json").string() +
+                          "' '" + file.string() + "' > /dev/null 2>&1";
+    return std::system(command.c_str());
+  };
+  EXPECT_EQ(validate(sourceDir() / "tests" / "graphs" / "manifest.json"), 0);
+  EXPECT_EQ(validate(sourceDir() / "samples" / "host-embed" / "tests" / "manifest.json"), 0);
+  const std::string graph = (sourceDir() / "graphs" / "pattern.json").string();
+  for (const std::string& check :
+       {R"({"output": "a.b", "mode": "tolerance"})",
+        R"({"output": "a.b", "mode": "exact", "alpha": 0.1})",
+        R"({"output": "a.b", "mode": "fuzzy"})", R"({"output": "ab", "mode": "exact"})"}) {
+    auto file = dir / "broken.json";
+    std::ofstream(file) << R"({"cases": [{"name": "a", "graph": ")" + graph + R"(", "checks": [)" +
+                               check + "]}]}";
+    EXPECT_NE(validate(file), 0) << check;
+    EXPECT_THROW(loadManifest(file), Error) << check;
+  }
+}
+
 TEST(GraphTestManifestFilter, MatchesShellPatterns) {
   EXPECT_TRUE(matchesFilter("pt-*", "pt-cornell"));
   EXPECT_FALSE(matchesFilter("pt", "pt-cornell"));
