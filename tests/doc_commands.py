@@ -60,6 +60,9 @@ SKIP = {
     "guidegraph graph --dot": "a mention in prose without a graph",
     "guidegraph render": "a mention in prose without a graph",
     "guidegraph reference --spp 256": "a mention in prose of one flag, without --scene and --out",
+    "guidegraph test": "a mention in prose without a manifest",
+    "build/bin/guidegraph test tests/graphs/.power-manifest.json --filter pt-cornell-box "
+    "--repeat 10 --seed-base 300000": "needs the manifest scripts/bias_golden.py writes; 10 runs",
 }
 
 COMMAND_START = re.compile(r"^(?:build/bin/)?(?:guidegraph|guidegraph-view)(?:\s|$)|"

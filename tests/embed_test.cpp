@@ -535,9 +535,8 @@ TEST(EmbedInstall, HostSampleBuildsAndRendersFromTheInstalledPackage) {
   // (one ctest test per case of samples/host-embed/tests/manifest.json), run with the installed
   // command.
   std::string ctest = (std::filesystem::path(cmake).parent_path() / "ctest").string();
-  std::string listed = (dir / "ctest-list.txt").string();
-  ASSERT_TRUE(run(ctest + " --test-dir " + build.string() + " -N > " + listed));
-  std::ifstream list(listed);
+  ASSERT_TRUE(run(ctest + " --test-dir " + build.string() + " -N"));  // into log.txt
+  std::ifstream list(dir / "log.txt");
   std::string tests((std::istreambuf_iterator<char>(list)), std::istreambuf_iterator<char>());
   EXPECT_THAT(tests, ::testing::HasSubstr("host_graphs.post-tonemap"));
   EXPECT_THAT(tests, ::testing::HasSubstr("host_graphs.post-accumulate"));
