@@ -99,8 +99,9 @@ if(Python3_Interpreter_FOUND)
   else()
     add_test(NAME doc_commands COMMAND ${_doc_commands})
   endif()
+  # About 90 s alone; beside the rest of the suite on 2 cores it has taken over 300.
   set_tests_properties(doc_commands PROPERTIES ENVIRONMENT "GUIDEGRAPH_DEVICE=lavapipe"
-                       TIMEOUT 300)
+                       TIMEOUT 900)
 endif()
 # Every test runs with validation on: a fresh cache folder per run keeps results independent of
 # earlier runs' SPIR-V.

@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <sstream>
+
+#include "guidegraph/image_io.h"
 
 namespace guidegraph::cli {
 
@@ -66,6 +70,60 @@ std::string equalTimeVerdict(const MeanInterval& e) {
   if (e.low > 1.0) return "pays at equal time";
   if (e.high < 1.0) return "loses at equal time";
   return "even within noise";
+}
+
+std::string formatInterval(const MeanInterval& m) {
+  char text[96];
+  if (m.n > 1)
+    std::snprintf(text, sizeof text, "%.2f [%.2f, %.2f]", m.mean, m.low, m.high);
+  else
+    std::snprintf(text, sizeof text, "%.2f", m.mean);
+  return text;
+}
+
+void writeEfficiencyTable(std::ostream& md, uint32_t frames, uint32_t seeds,
+                          const std::vector<Efficiency>& rows) {
+  md << "\nEfficiency at equal time, (relMSE x ms) of the baseline over this configuration's: "
+     << "relMSE the mean of " << frames << " 1-spp frames, ms the median ratio of frames "
+     << "timed back to back; mean and 95% interval over " << seeds << " seed(s).\n\n"
+     << "| config | over | efficiency | relMSE baseline/this | frame this/baseline | verdict |\n"
+     << "|---|---|---|---|---|---|\n";
+  for (const Efficiency& e : rows) {
+    if (e.config == e.baseline) continue;
+    md << "| " << e.config << " | " << e.baseline << " | " << formatInterval(e.efficiency) << " | "
+       << formatInterval(e.relMseGain) << " | " << formatInterval(e.timeRatio) << " | "
+       << equalTimeVerdict(e.efficiency) << " |\n";
+  }
+}
+
+// The report's first section: in words, whether each configuration pays at equal time.
+void writeEqualTimeSummary(std::ostream& md, const std::string& deviceName,
+                           const std::vector<Efficiency>& rows) {
+  md << "\n## Equal time\n\nOn " << deviceName
+     << ", each configuration's efficiency over its baseline ((relMSE x ms) of the baseline "
+        "over its own; above 1 it has less error in the same time):\n\n";
+  for (const Efficiency& e : rows) {
+    if (e.config == e.baseline) continue;
+    char line[320];
+    std::snprintf(line, sizeof line,
+                  "- %s, %s: efficiency %s over %s: %s (relMSE %.2fx lower, frame %.2fx).\n",
+                  e.scene.c_str(), e.config.c_str(), formatInterval(e.efficiency).c_str(),
+                  e.baseline.c_str(), equalTimeVerdict(e.efficiency).c_str(), e.relMseGain.mean,
+                  e.timeRatio.mean);
+    md << line;
+  }
+}
+
+void writeEfficiencyCsv(const std::filesystem::path& file, const std::vector<Efficiency>& rows) {
+  std::ostringstream csv;
+  csv << "scene,config,baseline,seeds,efficiency,efficiency_low,efficiency_high,relmse_gain,"
+         "time_ratio\n";
+  for (const Efficiency& e : rows) {
+    csv << e.scene << "," << e.config << "," << e.baseline << "," << e.efficiency.n << ","
+        << e.efficiency.mean << "," << e.efficiency.low << "," << e.efficiency.high << ","
+        << e.relMseGain.mean << "," << e.timeRatio.mean << "\n";
+  }
+  writeFileAtomically(file, csv.str());
 }
 
 }  // namespace guidegraph::cli

@@ -3,6 +3,9 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -33,5 +36,22 @@ MeanInterval meanInterval95(const std::vector<double>& values);
 // "pays at equal time" when the whole interval is above 1, "loses at equal time" when it is
 // below, otherwise "even within noise"; with one run, by the mean alone ("(one run)").
 std::string equalTimeVerdict(const MeanInterval& efficiency);
+
+// A configuration's efficiency over its baseline on one scene, over the seeds' runs.
+struct Efficiency {
+  std::string scene, config, baseline;
+  MeanInterval efficiency, relMseGain, timeRatio;  // relMseGain: baseline's relMSE / this
+};
+
+// "1.23 [1.10, 1.36]", or "1.23" from one run.
+std::string formatInterval(const MeanInterval& m);
+
+// bench-quality's writers: a scene's efficiency table (relMSE the mean of `frames` frames,
+// over `seeds` seeds), the report's first section in words, and the CSV of every figure.
+void writeEfficiencyTable(std::ostream& md, uint32_t frames, uint32_t seeds,
+                          const std::vector<Efficiency>& rows);
+void writeEqualTimeSummary(std::ostream& md, const std::string& deviceName,
+                           const std::vector<Efficiency>& rows);
+void writeEfficiencyCsv(const std::filesystem::path& file, const std::vector<Efficiency>& rows);
 
 }  // namespace guidegraph::cli

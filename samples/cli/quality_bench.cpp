@@ -544,12 +544,6 @@ void writeSceneTable(std::ostream& md, const SceneRun& run, const std::vector<Su
   }
 }
 
-// A configuration's efficiency over its baseline on one scene, over the seeds' runs.
-struct Efficiency {
-  std::string scene, config, baseline;
-  MeanInterval efficiency, relMseGain, timeRatio;  // relMseGain: baseline's relMSE / this
-};
-
 std::vector<Efficiency> efficiencies(const Spec& spec, const std::string& scene,
                                      const std::vector<StaticRun>& runs) {
   std::vector<Efficiency> result;
@@ -566,47 +560,6 @@ std::vector<Efficiency> efficiencies(const Spec& spec, const std::string& scene,
                       meanInterval95(gain), meanInterval95(time)});
   }
   return result;
-}
-
-std::string formatInterval(const MeanInterval& m) {
-  char text[96];
-  if (m.n > 1)
-    std::snprintf(text, sizeof text, "%.2f [%.2f, %.2f]", m.mean, m.low, m.high);
-  else
-    std::snprintf(text, sizeof text, "%.2f", m.mean);
-  return text;
-}
-
-void writeEfficiencyTable(std::ostream& md, const Spec& spec, const std::vector<Efficiency>& rows) {
-  md << "\nEfficiency at equal time, (relMSE x ms) of the baseline over this configuration's: "
-     << "relMSE the mean of " << spec.frames << " 1-spp frames, ms the median ratio of frames "
-     << "timed back to back; mean and 95% interval over " << spec.seeds << " seed(s).\n\n"
-     << "| config | over | efficiency | relMSE baseline/this | frame this/baseline | verdict |\n"
-     << "|---|---|---|---|---|---|\n";
-  for (const Efficiency& e : rows) {
-    if (e.config == e.baseline) continue;
-    md << "| " << e.config << " | " << e.baseline << " | " << formatInterval(e.efficiency) << " | "
-       << formatInterval(e.relMseGain) << " | " << formatInterval(e.timeRatio) << " | "
-       << equalTimeVerdict(e.efficiency) << " |\n";
-  }
-}
-
-// The report's first section: in words, whether each configuration pays at equal time.
-void writeEqualTimeSummary(std::ostream& md, const Device& device,
-                           const std::vector<Efficiency>& rows) {
-  md << "\n## Equal time\n\nOn " << device.name()
-     << ", each configuration's efficiency over its baseline ((relMSE x ms) of the baseline "
-        "over its own; above 1 it has less error in the same time):\n\n";
-  for (const Efficiency& e : rows) {
-    if (e.config == e.baseline) continue;
-    char line[320];
-    std::snprintf(line, sizeof line,
-                  "- %s, %s: efficiency %s over %s: %s (relMSE %.2fx lower, frame %.2fx).\n",
-                  e.scene.c_str(), e.config.c_str(), formatInterval(e.efficiency).c_str(),
-                  e.baseline.c_str(), equalTimeVerdict(e.efficiency).c_str(), e.relMseGain.mean,
-                  e.timeRatio.mean);
-    md << line;
-  }
 }
 
 // What compare_grid.py labels the scene's strip with (the strip's panel order: the
@@ -633,18 +586,6 @@ void writePanelsJson(const std::filesystem::path& file, const Spec& spec, const 
                             {"verdict", equalTimeVerdict(e.efficiency)}});
   }
   writeFileAtomically(file, j.dump(1));
-}
-
-void writeEfficiencyCsv(const std::filesystem::path& file, const std::vector<Efficiency>& rows) {
-  std::ostringstream csv;
-  csv << "scene,config,baseline,seeds,efficiency,efficiency_low,efficiency_high,relmse_gain,"
-         "time_ratio\n";
-  for (const Efficiency& e : rows) {
-    csv << e.scene << "," << e.config << "," << e.baseline << "," << e.efficiency.n << ","
-        << e.efficiency.mean << "," << e.efficiency.low << "," << e.efficiency.high << ","
-        << e.relMseGain.mean << "," << e.timeRatio.mean << "\n";
-  }
-  writeFileAtomically(file, csv.str());
 }
 
 // Frame times of `costConfigs` at the larger `costSizes` (nothing when the spec has none).
@@ -833,7 +774,7 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
     std::vector<Efficiency> sceneEfficiency = efficiencies(spec, sceneName, seedRuns);
     allEfficiency.insert(allEfficiency.end(), sceneEfficiency.begin(), sceneEfficiency.end());
     writeSceneTable(md, run, summaries, !refs.moving.empty());
-    writeEfficiencyTable(md, spec, sceneEfficiency);
+    writeEfficiencyTable(md, spec.frames, spec.seeds, sceneEfficiency);
     writePanelsJson(out / (spec.name + "-" + sceneName + "-panels.json"), spec, device, sceneName,
                     summaries, sceneEfficiency);
     writeCostTable(md, run);
@@ -844,7 +785,7 @@ int benchQuality(const CommonOptions& common, const std::string& specFile,
 
   writeCsvAndPlots(md, spec, rows, out);
   if (!allEfficiency.empty()) {
-    writeEqualTimeSummary(head, device, allEfficiency);
+    writeEqualTimeSummary(head, device.name(), allEfficiency);
     writeEfficiencyCsv(out / (spec.name + "-efficiency.csv"), allEfficiency);
   }
   std::string report = head.str() + md.str();
