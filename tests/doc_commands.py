@@ -61,6 +61,12 @@ SKIP = {
     "guidegraph render": "a mention in prose without a graph",
     "guidegraph reference --spp 256": "a mention in prose of one flag, without --scene and --out",
     "guidegraph test": "a mention in prose without a manifest",
+    "build/bin/guidegraph test tests/graphs/manifest.json --repeat 100 --seed-base 100000 "
+    "--filter pt-cornell-box": "the false-alarm measurement: 100 runs, minutes",
+    "build/bin/guidegraph test tests/graphs/manifest.json --repeat 100 --seed-base 100000 "
+    "--filter pg-cornell-indirect": "the false-alarm measurement: 100 runs, minutes",
+    "build/bin/guidegraph test tests/graphs/manifest.json --repeat 5 --seed-base 7000 --validate":
+        "five seed bases of the whole manifest: minutes; each ctest graphs.* case runs one",
     "build/bin/guidegraph test tests/graphs/.power-manifest.json --filter pt-cornell-box "
     "--repeat 10 --seed-base 300000": "needs the manifest scripts/bias_golden.py writes; 10 runs",
 }
